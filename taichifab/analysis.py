@@ -1,0 +1,73 @@
+"""Run outcome: perforation, rebound and residual velocity (DESIGN.md section 9).
+
+Perforated = the projectile's rearmost point is past the rearmost live fabric by a margin and
+the contact force has been zero for a while; residual velocity = the projectile's velocity along
+the shot line (+z) then. A stopped projectile has a residual velocity <= 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+
+class Outcome(str, Enum):
+    PERFORATED = "perforated"
+    REBOUNDED = "rebounded"
+    IN_CONTACT_AT_END = "in_contact_at_end"  # end time reached while still pushing the fabric
+    RESTING = "resting"  # end time reached in contact, not moving forward
+
+
+@dataclass
+class OutcomeTracker:
+    """Watches the projectile at output cadence and decides when the impact is over.
+
+    window: how long the contact force must have been zero, s; margin: how far the rear of the
+    projectile must be past the rearmost live fabric node, m.
+    """
+
+    window: float = 2.0e-6
+    margin: float = 0.5e-3
+    last_contact_time: float = 0.0
+    touched: bool = False
+    decided: Outcome | None = None
+    decision_time: float | None = None
+    residual_velocity: float | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def update(self, time: float, in_contact: bool, velocity_z: float, rear_z: float,
+               fabric_max_z: float) -> Outcome | None:
+        """Feed one output sample; return the outcome once it is decided."""
+        if self.decided is not None:
+            return self.decided
+        if in_contact:
+            self.last_contact_time = time
+            self.touched = True
+            return None
+        if not self.touched or time - self.last_contact_time < self.window:
+            return None
+        if rear_z > fabric_max_z + self.margin and velocity_z > 0.0:
+            return self._decide(Outcome.PERFORATED, time, velocity_z)
+        if velocity_z < 0.0:
+            return self._decide(Outcome.REBOUNDED, time, velocity_z)
+        return None
+
+    def finish(self, time: float, in_contact: bool, velocity_z: float, rear_z: float,
+               fabric_max_z: float) -> Outcome:
+        """Classify at the end time when no earlier decision was made."""
+        if self.decided is not None:
+            return self.decided
+        if not in_contact and velocity_z > 0.0 and rear_z > fabric_max_z:
+            self.notes.append("perforation decided at the end time, before the contact-free window closed")
+            return self._decide(Outcome.PERFORATED, time, velocity_z)
+        if velocity_z <= 0.0:
+            return self._decide(Outcome.RESTING if in_contact else Outcome.REBOUNDED, time, velocity_z)
+        self.notes.append("end time reached while the projectile still moves into the fabric: "
+                          "raise solver.end_time_us for a final answer")
+        return self._decide(Outcome.IN_CONTACT_AT_END, time, velocity_z)
+
+    def _decide(self, outcome: Outcome, time: float, velocity_z: float) -> Outcome:
+        self.decided = outcome
+        self.decision_time = time
+        self.residual_velocity = velocity_z
+        return outcome

@@ -1,0 +1,257 @@
+"""Load a scene: YAML, shared fragments (``$ref``), dotted overrides, strict validation, hash.
+
+A mapping holding ``$ref: NAME`` is replaced by the fragment NAME with the mapping's other keys
+merged over it. NAME is a path relative to the file that refers to it (``../x.yaml``) or the name
+of a fragment shipped with the package (``fabric/kevlar_s706``, see ``config/fragments``).
+Overrides ``a.b.c=value`` are applied after the fragments are resolved; the value is read as YAML
+(``300`` a number, ``true`` a bool, ``[1, 2]`` a list) and goes through the same validation.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Optional
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from ..errors import ConfigError
+from .schema import Scene
+
+FRAGMENT_DIR = Path(__file__).parent / "fragments"
+DEFAULT_SCENE = Path(__file__).parent / "default_scene.yaml"
+_REF = "$ref"
+
+
+@dataclass(frozen=True)
+class LoadedScene:
+    """A validated scene with its canonical YAML text and hash.
+
+    scene: the validated :class:`Scene`; canonical_yaml: the scene with every default filled in,
+    keys sorted (what is stored in results); config_hash: first 16 hex digits of its SHA-256;
+    source: the file it came from, or ``None`` for the embedded default scene.
+    """
+
+    scene: Scene
+    canonical_yaml: str
+    config_hash: str
+    source: Optional[Path]
+
+
+def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -> LoadedScene:
+    """Load, resolve, override and validate a scene; ``path=None`` gives the default scene."""
+    source = Path(path) if path is not None else None
+    raw = _read_yaml(source if source is not None else DEFAULT_SCENE, key="CONFIG")
+    raw = _resolve_refs(raw, (source or DEFAULT_SCENE).parent, trail=())
+    for item in overrides:
+        _apply_override(raw, item)
+    scene = validate(raw)
+    canonical = canonical_yaml(scene)
+    return LoadedScene(scene, canonical, config_hash(canonical), source)
+
+
+def load_config_text(text: str, overrides: Iterable[str] = ()) -> LoadedScene:
+    """Validate a scene given as YAML text (e.g. the ``config_yaml`` of a result file)."""
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError([("CONFIG", f"not valid YAML: {exc}")]) from None
+    raw = _resolve_refs(raw, Path.cwd(), trail=())
+    for item in overrides:
+        _apply_override(raw, item)
+    scene = validate(raw)
+    canonical = canonical_yaml(scene)
+    return LoadedScene(scene, canonical, config_hash(canonical), None)
+
+
+def canonical_yaml(scene: Scene) -> str:
+    """The scene with all defaults, as sorted-key YAML: the text that is hashed and stored."""
+    return yaml.safe_dump(scene.model_dump(mode="json"), sort_keys=True, default_flow_style=False)
+
+
+def config_hash(canonical: str) -> str:
+    return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _read_yaml(path: Path, key: str) -> Any:
+    if not path.is_file():
+        raise ConfigError([(key, f"file not found: {path}")])
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError([(key, f"{path} is not valid YAML: {exc}")]) from None
+    return {} if data is None else data
+
+
+def _fragment_path(name: str, base_dir: Path) -> Optional[Path]:
+    candidate = (base_dir / name)
+    if candidate.suffix in (".yaml", ".yml") and candidate.is_file():
+        return candidate
+    packaged = FRAGMENT_DIR / f"{name}.yaml"
+    return packaged if packaged.is_file() else None
+
+
+def available_fragments() -> list[str]:
+    return sorted(str(p.relative_to(FRAGMENT_DIR).with_suffix("")) for p in FRAGMENT_DIR.rglob("*.yaml"))
+
+
+def _resolve_refs(node: Any, base_dir: Path, trail: tuple[str, ...], depth: int = 0) -> Any:
+    if depth > 20:
+        raise ConfigError([(".".join(trail), "fragment references nest too deep (a cycle?)")])
+    if isinstance(node, list):
+        return [_resolve_refs(v, base_dir, trail + (str(i),), depth) for i, v in enumerate(node)]
+    if not isinstance(node, dict):
+        return node
+    node = dict(node)
+    merged: dict = {}
+    if _REF in node:
+        name = node.pop(_REF)
+        where = ".".join(trail + (_REF,))
+        if not isinstance(name, str):
+            raise ConfigError([(where, f"must be a fragment name or path, got {name!r}")])
+        frag_path = _fragment_path(name, base_dir)
+        if frag_path is None:
+            raise ConfigError([(where, f"unknown fragment {name!r}; shipped fragments: "
+                                        + ", ".join(available_fragments())
+                                        + "; or a .yaml path relative to the scene file")])
+        fragment = _read_yaml(frag_path, key=where)
+        if not isinstance(fragment, dict):
+            raise ConfigError([(where, f"fragment {name!r} must hold a mapping")])
+        merged = _resolve_refs(fragment, frag_path.parent, trail, depth + 1)
+    for key, value in node.items():
+        value = _resolve_refs(value, base_dir, trail + (str(key),), depth)
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _deep_merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _apply_override(raw: dict, item: str) -> None:
+    if "=" not in item:
+        raise ConfigError([("--set", f"expected KEY=VALUE, got {item!r}")])
+    key, text = item.split("=", 1)
+    key = key.strip()
+    parts = key.split(".")
+    if not key or any(not p for p in parts):
+        raise ConfigError([("--set", f"bad key path {key!r}")])
+    try:
+        value = yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError:
+        value = text
+    if parts[-1] == "caliber" and isinstance(value, float):
+        value = text.strip()  # keep '.30' as written, not 0.3
+    node = raw
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ConfigError([(".".join(parts[: depth + 1]), f"is a value, not a section; cannot set {key}")])
+        node = child
+    node[parts[-1]] = value
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def validate(raw: Any) -> Scene:
+    """Validate a resolved mapping; raise one :class:`ConfigError` naming every bad key path."""
+    if not isinstance(raw, dict):
+        raise ConfigError([("CONFIG", f"a scene must be a mapping, got {type(raw).__name__}")])
+    try:
+        return Scene.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(_problems(exc, raw)) from None
+
+
+def _problems(exc: ValidationError, raw: dict) -> list[tuple[str, str]]:
+    problems = []
+    for err in exc.errors():
+        walked = _walk(err["loc"], raw)
+        if walked is None:  # an error from the union branch that does not fit the input
+            continue
+        path, field, model = walked
+        kind = err["type"]
+        if kind == "extra_forbidden":
+            allowed = ", ".join(model.model_fields) if model is not None else "none"
+            msg = f"unknown key; allowed here: {allowed}"
+        elif kind == "missing":
+            msg = "required key is missing"
+        else:
+            msg = f"{err['msg']} (got {err.get('input')!r})"
+        if field is not None and field.description and kind != "extra_forbidden":
+            msg += f" [{field.description}]"
+        problems.append((path, msg))
+    # one message per path, in order
+    seen, unique = set(), []
+    for item in problems:
+        if item not in seen:
+            seen.add(item)
+            unique.append(item)
+    return unique
+
+
+def _walk(loc: tuple, raw: Any):
+    """Map a pydantic error location to (dotted key path, field info, model holding the key).
+
+    Returns ``None`` for an error raised inside a union branch that does not fit the input's
+    kind (a literal branch when a mapping was given, a mapping branch when a word was given).
+    """
+    model: Optional[type[BaseModel]] = Scene
+    holder: Optional[type[BaseModel]] = Scene
+    field = None
+    union_args: tuple = ()
+    value = raw
+    path: list[str] = []
+    for part in loc:
+        if isinstance(part, int):
+            path.append(str(part))
+            value = value[part] if isinstance(value, list) and part < len(value) else None
+            continue
+        branch_names = {getattr(a, "__name__", "") for a in union_args}
+        if union_args and (part.startswith("literal[") or part in branch_names):
+            wants_mapping = part in branch_names and _model_in(
+                next(a for a in union_args if getattr(a, "__name__", "") == part)) is not None
+            if wants_mapping != isinstance(value, dict):
+                return None
+            union_args = ()
+            continue
+        if model is not None and part in model.model_fields:
+            holder = model
+            field = model.model_fields[part]
+            path.append(part)
+            value = value.get(part) if isinstance(value, dict) else None
+            model = _model_in(field.annotation)
+            union_args = typing.get_args(field.annotation) if typing.get_origin(field.annotation) is typing.Union else ()
+            continue
+        holder, field = model, None  # a key the schema does not know
+        path.append(str(part))
+    return ".".join(path), field, holder
+
+
+def _model_in(annotation) -> Optional[type[BaseModel]]:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None

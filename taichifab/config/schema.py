@@ -1,0 +1,199 @@
+"""The scene schema: every key a scene may hold, with its unit, bounds and meaning.
+
+Units live in key names (``_mm``, ``_m_s``, ``_us``, ``_GPa``, ``_g``, ``_kg_m3``). Unknown keys
+are rejected everywhere (``extra="forbid"``). The models here are plain data: deriving physical
+quantities from them (matched membrane moduli, projectile geometry) happens in
+``taichifab.materials_data`` and ``taichifab.geometry``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+
+class Strict(BaseModel):
+    """Base: unknown keys are errors; values are validated on assignment too."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+# --------------------------------------------------------------------------- materials
+
+
+class YarnMaterial(Strict):
+    """Orthotropic elastic yarn (LS-DYNA MAT_002 equivalent), axis a along the yarn."""
+
+    density_kg_m3: float = Field(gt=0, le=20000, description="fibre density, kg/m^3")
+    E_a_GPa: float = Field(gt=0, le=1000, description="axial (along-yarn) modulus, GPa")
+    E_b_GPa: float = Field(gt=0, le=1000, description="transverse modulus, GPa")
+    G_GPa: float = Field(gt=0, le=1000, description="shear modulus, GPa")
+    strength_GPa: Optional[float] = Field(
+        default=None, gt=0, le=100,
+        description="maximum principal stress at which an element erodes, GPa; null = no failure")
+
+
+class MembraneMaterial(Strict):
+    """Orthotropic elastic membrane, axis 1 along the warp yarns, axis 2 along the weft."""
+
+    density_kg_m3: float = Field(gt=0, le=20000, description="density, kg/m^3")
+    thickness_mm: float = Field(gt=0, le=10, description="membrane thickness, mm")
+    E11_GPa: float = Field(gt=0, le=1000, description="modulus along warp, GPa")
+    E22_GPa: float = Field(gt=0, le=1000, description="modulus along weft, GPa")
+    G12_GPa: float = Field(gt=0, le=1000, description="in-plane shear modulus, GPa")
+    nu12: float = Field(default=0.0, ge=0, lt=0.5, description="in-plane Poisson ratio")
+    strength_GPa: Optional[float] = Field(
+        default=None, gt=0, le=100,
+        description="maximum principal stress at which an element erodes, GPa; null = no failure")
+
+
+class IsotropicMaterial(Strict):
+    """Isotropic linear elastic solid (projectiles)."""
+
+    E_GPa: float = Field(gt=0, le=2000, description="Young's modulus, GPa")
+    nu: float = Field(ge=0, lt=0.5, description="Poisson ratio")
+    density_kg_m3: Optional[float] = Field(
+        default=None, gt=0, le=50000,
+        description="density, kg/m^3; null = adjusted so the projectile has exactly mass_g")
+
+
+# --------------------------------------------------------------------------- fabric
+
+
+class Fabric(Strict):
+    """A plain-woven fabric: yarn geometry, yarn material and the seed membrane values."""
+
+    name: str = Field(description="fabric name, for reports")
+    yarns_per_inch: float = Field(gt=1, le=200, description="yarn count, both directions, 1/inch")
+    yarn_denier: float = Field(gt=1, le=10000, description="yarn linear density, denier (g/9 km)")
+    yarn_width_mm: float = Field(gt=0, le=10, description="yarn width, mm")
+    yarn_thickness_mm: float = Field(gt=0, le=5, description="yarn thickness (max of section), mm")
+    thickness_mm: float = Field(gt=0, le=10, description="fabric thickness at a crossover, mm")
+    areal_density_g_m2: float = Field(gt=0, le=5000, description="areal density, g/m^2")
+    yarn_material: YarnMaterial
+    membrane_seed: MembraneMaterial = Field(
+        description="the source's macro membrane values (kept selectable as 'seed')")
+
+
+# --------------------------------------------------------------------------- target
+
+
+class Clamp(Strict):
+    """Boundary condition of each ply."""
+
+    kind: Literal["circular", "four_edges", "two_edges", "free"] = Field(
+        description="circular aperture (nodes outside the radius fixed), four/two edges clamped, free")
+    diameter_mm: Optional[float] = Field(
+        default=None, gt=0, le=2000, description="aperture diameter for kind=circular, mm")
+
+    @model_validator(mode="after")
+    def _diameter_for_circular(self):
+        if self.kind == "circular" and self.diameter_mm is None:
+            raise ValueError("diameter_mm is required when kind is 'circular'")
+        return self
+
+
+class Target(Strict):
+    """The fabric target: a stack of plies."""
+
+    model: Literal["macro", "meso", "multiscale"] = Field(
+        default="macro", description="ply model: macro membrane, full meso yarns, or multi-scale")
+    plies: int = Field(default=1, ge=1, le=100, description="number of plies")
+    size_mm: float = Field(gt=0, le=2000, description="side of the square ply, mm")
+    element_size_mm: float = Field(
+        default=0.5, gt=0.01, le=20, description="membrane element edge length, mm")
+    fabric: Fabric
+    membrane_material: Union[Literal["matched", "seed"], MembraneMaterial] = Field(
+        default="matched",
+        description="'matched' (mass per area and tension stiffness per width of the yarns), "
+                    "'seed' (the source's values), or explicit values")
+    clamp: Clamp
+
+
+# --------------------------------------------------------------------------- projectile
+
+
+class Projectile(Strict):
+    """The projectile: shape, size, mass, pose and velocity. Shot line along +z."""
+
+    shape: Literal["sphere", "fsp", "rcc", "conical", "spherical"] = Field(
+        description="sphere; fsp (fragment-simulating projectile); rcc (right circular cylinder); "
+                    "conical or spherical nose")
+    caliber: Optional[Literal[".22", ".30"]] = Field(
+        default=None, description="calibre for fsp/rcc/conical/spherical: '.22' (5.58 mm) or '.30' (7.62 mm)")
+    diameter_mm: Optional[float] = Field(
+        default=None, gt=0, le=100, description="diameter, mm; null = from the calibre")
+    length_mm: Optional[float] = Field(
+        default=None, gt=0, le=200, description="overall length (cylinders), mm; null = default for the shape")
+    edge_fillet_mm: float = Field(
+        default=0.2, ge=0, le=10, description="edge fillet radius of a flat nose (rcc), mm")
+    mass_g: float = Field(gt=0, le=1000, description="projectile mass, g")
+    velocity_m_s: float = Field(gt=0, le=3000, description="impact velocity, m/s")
+    rigid: bool = Field(default=True, description="rigid body (true) or elastic solid (false)")
+    standoff_mm: float = Field(
+        default=0.05, ge=0, le=100, description="initial gap between nose and fabric surface, mm")
+    offset_mm: tuple[float, float] = Field(
+        default=(0.0, 0.0), description="in-plane offset of the impact point (x, y), mm")
+    material: IsotropicMaterial
+
+    @field_validator("caliber", mode="before")
+    @classmethod
+    def _caliber_from_yaml_number(cls, value):
+        # YAML reads `.22` as the float 0.22: accept that spelling too.
+        if isinstance(value, float):
+            return {0.22: ".22", 0.3: ".30"}.get(round(value, 2), str(value))
+        return value
+
+
+# --------------------------------------------------------------------------- contact and solver
+
+
+class Contact(Strict):
+    """Penalty contact with Coulomb friction."""
+
+    friction: float = Field(default=0.2, ge=0, le=2, description="Coulomb friction coefficient (static = dynamic)")
+    penalty_scale: float = Field(
+        default=0.1, gt=0, le=0.5,
+        description="penalty stiffness k = scale * m / dt^2 (LS-DYNA soft-constraint style), dimensionless")
+
+
+class Solver(Strict):
+    """Explicit central-difference time integration."""
+
+    end_time_us: float = Field(default=100.0, gt=0, le=1e5, description="simulated end time, us")
+    arch: Literal["cpu", "cuda"] = Field(default="cpu", description="Taichi backend")
+    precision: Literal["f32", "f64"] = Field(default="f32", description="field precision; energies always in f64")
+    time_step_safety: float = Field(
+        default=0.9, gt=0, le=1.0, description="safety factor on the element stable time step")
+    time_step_us: Optional[float] = Field(
+        default=None, gt=0, le=10,
+        description="fixed time step, us, instead of the computed stable one (checked against it)")
+    hourglass_coefficient: float = Field(
+        default=0.05, ge=0, le=0.5, description="stiffness hourglass control coefficient, dimensionless")
+    force_assembly: Literal["gather", "scatter"] = Field(
+        default="gather",
+        description="gather: node-centric, deterministic; scatter: element-centric atomic adds")
+    output_interval_us: float = Field(default=0.5, gt=0, le=1000, description="history output interval, us")
+    energy_error_limit: float = Field(
+        default=0.10, gt=0, le=10,
+        description="stop the run when the energy balance error exceeds this fraction of the initial energy")
+    early_stop: bool = Field(default=True, description="stop once the projectile has rebounded or perforated")
+
+
+class Output(Strict):
+    """What a run writes besides result.h5."""
+
+    images: bool = Field(default=True, description="write PNG images of the final state")
+
+
+class Scene(Strict):
+    """A complete scene."""
+
+    name: str = Field(default="scene", description="scene name, for reports")
+    description: str = Field(default="", description="free text")
+    target: Target
+    projectile: Projectile
+    contact: Contact = Field(default_factory=Contact)
+    solver: Solver = Field(default_factory=Solver)
+    output: Output = Field(default_factory=Output)

@@ -1,0 +1,1 @@
+"""Contact: penalty forces with Coulomb friction."""

@@ -1,0 +1,1 @@
+"""Element formulations. ``quad_reference`` is numpy only; the kernels import Taichi."""

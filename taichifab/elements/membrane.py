@@ -1,0 +1,87 @@
+"""One-point quadrilateral membrane with stiffness hourglass control.
+
+Total-Lagrangian on the reference frame of each element: the deformation gradient at the centre,
+F = [e1 e2] + sum_a u_a (x) dN_a/dX, gives the stretched material axes p = F e1, q = F e2; the
+fabric law of materials.py gives the nominal stresses, and the nodal forces are
+f_a = -V0 (P_a dN_a/dX1 + P_b dN_a/dX2) with P_a = dW/dp, P_b = dW/dq. Hourglass: the
+Flanagan-Belytschko mode amplitude q_h = sum_a gamma_a u_a with an elastic spring
+(energy 1/2 k |q_h|^2, counted as hourglass energy). An element whose maximum principal stress
+reaches the strength is flagged here and contributes no force from this step on. Stable step: L = A / (longest edge),
+dt = L / c (LS-DYNA shell estimate), reduced by the safety factor in the integrator.
+"""
+
+from ..backend import ti
+from ..failure import max_principal_stress_2d
+from ..materials import orthotropic_membrane_stress
+
+
+@ti.kernel
+def membrane_forces(model: ti.template(), state: ti.template(), erosion: ti.template(),
+                    scatter: ti.template(), want_energy: ti.i32):
+    """Element forces, energies, stable step and failure flags of every live quad."""
+    for i_e in range(model.quad_count):
+        if state.quad_alive[i_e]:
+            conn = model.quad_conn[i_e]
+            b = model.quad_dndx[i_e]
+            g = model.quad_gamma[i_e]
+            frame = model.quad_frame[i_e]
+            p = ti.Vector([frame[0, 0], frame[1, 0], frame[2, 0]])
+            q = ti.Vector([frame[0, 1], frame[1, 1], frame[2, 1]])
+            qh = ti.Vector([0.0, 0.0, 0.0])
+            for a in ti.static(range(4)):
+                u = state.node_disp[conn[a]]
+                p += u * b[a, 0]
+                q += u * b[a, 1]
+                qh += u * g[a]
+            la = p.norm()
+            lb = q.norm()
+            gam = p.dot(q) / (la * lb)
+            i_m = model.quad_material[i_e]
+            sig_a, sig_b, tau, w = orthotropic_membrane_stress(
+                la - 1.0, lb - 1.0, gam, model.mat_E11[i_m], model.mat_E22[i_m],
+                model.mat_G12[i_m], model.mat_nu12[i_m], model.mat_toe_strain[i_m],
+                model.mat_compression_ratio[i_m])
+            dgam_dp = q / (la * lb) - gam * p / (la * la)
+            dgam_dq = p / (la * lb) - gam * q / (lb * lb)
+            pa = sig_a * p / la + tau * dgam_dp
+            pb = sig_b * q / lb + tau * dgam_dq
+            vol = model.quad_volume[i_e]
+            k_hg = model.quad_hg_stiffness[i_e]
+
+            # stable time step from the current shape (DESIGN.md section 3)
+            x0 = model.node_ref[conn[0]] + state.node_disp[conn[0]]
+            x1 = model.node_ref[conn[1]] + state.node_disp[conn[1]]
+            x2 = model.node_ref[conn[2]] + state.node_disp[conn[2]]
+            x3 = model.node_ref[conn[3]] + state.node_disp[conn[3]]
+            area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
+            edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
+            ti.atomic_min(state.dt_stable[None], area / edge / model.mat_wave_speed[i_m])
+
+            strain_energy = ti.f64(vol * w)
+            hg_energy = ti.f64(0.5 * k_hg * qh.norm_sqr())
+            failing = 0
+            if ti.static(erosion):
+                strength = model.mat_strength[i_m]
+                if strength > 0.0 and max_principal_stress_2d(sig_a, sig_b, tau) >= strength:
+                    failing = 1
+                    state.quad_failing[i_e] = ti.i8(1)
+                    # Energy leaving with the element: its energy at t^{n-1/2}, the last instant
+                    # its force acted (it stops at t^{n-1/2}, not t^n, in central difference):
+                    # W(x^{n-1/2}) = W(x^n) + sum_a f_a . v_a^{n-1/2} dt^{n-1/2} / 2.
+                    half_step_work = ti.f64(0.0)
+                    for a in ti.static(range(4)):
+                        f = -vol * (pa * b[a, 0] + pb * b[a, 1]) - k_hg * g[a] * qh
+                        half_step_work += ti.f64(f.dot(state.node_vel[conn[a]]))
+                    state.quad_strain_energy[i_e] = (strain_energy + hg_energy
+                                                     + half_step_work * 0.5 * ti.f64(state.dt_prev[None]))
+            if want_energy and failing == 0:  # a failing element's energy goes to the eroded account
+                i_p = model.quad_ply[i_e]
+                state.part_internal[i_p] += strain_energy
+                state.part_hourglass[i_p] += hg_energy
+            for a in ti.static(range(4)):
+                f = -vol * (pa * b[a, 0] + pb * b[a, 1]) - k_hg * g[a] * qh
+                if ti.static(scatter):
+                    if failing == 0:  # a failing element stops contributing force at once
+                        state.node_force_int[conn[a]] += f
+                else:
+                    state.quad_force[4 * i_e + a] = f

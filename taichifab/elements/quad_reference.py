@@ -1,0 +1,89 @@
+"""Reference geometry of one-point quadrilaterals (numpy only, testable without Taichi).
+
+For each quad: an orthonormal reference frame (e1 along material axis 1, e2 in-plane, normal),
+the shape-function gradients at the centre in that frame, the Flanagan-Belytschko hourglass base
+vector, the area and the lumped nodal masses. Formulas: Flanagan & Belytschko, IJNME 17 (1981),
+the bilinear quad with one-point quadrature and the gamma vectors orthogonal to linear fields.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+XI = np.array([-1.0, 1.0, 1.0, -1.0])
+ETA = np.array([-1.0, -1.0, 1.0, 1.0])
+HOURGLASS = np.array([1.0, -1.0, 1.0, -1.0])
+
+
+@dataclass
+class QuadReference:
+    """Per-quad reference data, E quads.
+
+    frame: (E, 3, 2) columns e1, e2 in global coordinates (e1 along material axis 1).
+    dndx: (E, 4, 2) gradients of the shape functions at the centre in the frame, 1/m.
+    gamma: (E, 4) hourglass base vectors (sum_a gamma_a X_a = 0, sum_a gamma_a = 0), -.
+    area: (E,) reference area, m^2. normal: (E, 3) unit normal.
+    """
+
+    frame: np.ndarray
+    dndx: np.ndarray
+    gamma: np.ndarray
+    area: np.ndarray
+    normal: np.ndarray
+
+
+def quad_reference(node_position: np.ndarray, conn: np.ndarray, axis_2d: np.ndarray) -> QuadReference:
+    """Reference data for quads ``conn`` (E, 4) over nodes (N, 3) with in-plane axes (E, 2)."""
+    x = node_position[conn]  # (E, 4, 3)
+    normal = np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    axis = np.column_stack([axis_2d, np.zeros(len(axis_2d))])
+    e1 = axis - np.sum(axis * normal, axis=1, keepdims=True) * normal
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(normal, e1)
+    centre = x.mean(axis=1, keepdims=True)
+    local = np.stack([np.sum((x - centre) * e1[:, None], axis=2),
+                      np.sum((x - centre) * e2[:, None], axis=2)], axis=2)  # (E, 4, 2)
+    dn_dxi = np.stack([XI / 4.0, ETA / 4.0], axis=1)  # (4, 2)
+    jac = np.einsum("eai,aj->eij", local, dn_dxi)  # dX_i / dxi_j
+    det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
+    if np.any(det <= 0):
+        raise ValueError("quad with non-positive Jacobian (inverted or wrongly ordered nodes)")
+    inv = np.linalg.inv(jac)
+    dndx = np.einsum("aj,eji->eai", dn_dxi, inv)  # dN_a / dX_i
+    h_dot_x = np.einsum("a,eai->ei", HOURGLASS, local)
+    gamma = 0.25 * (HOURGLASS[None, :] - np.einsum("ei,eai->ea", h_dot_x, dndx))
+    return QuadReference(
+        frame=np.stack([e1, e2], axis=2), dndx=dndx, gamma=gamma, area=4.0 * det, normal=normal)
+
+
+def lumped_mass(node_count: int, conn: np.ndarray, element_mass: np.ndarray) -> np.ndarray:
+    """Row-sum lumping: a quarter of each element's mass to each of its nodes, kg."""
+    mass = np.zeros(node_count)
+    np.add.at(mass, conn.ravel(), np.repeat(element_mass / 4.0, 4))
+    return mass
+
+
+def hourglass_stiffness(coefficient: float, modulus: np.ndarray, thickness: np.ndarray,
+                        area: np.ndarray, dndx: np.ndarray) -> np.ndarray:
+    """Stiffness of the hourglass spring per element, N/m: kappa E t A sum_a |dN_a/dX|^2 / 2.
+
+    For a square element this is kappa E t: the hourglass mode then costs kappa times the strain
+    energy of a uniform strain of the same nodal amplitude over the element length.
+    """
+    return coefficient * modulus * thickness * area * np.sum(dndx**2, axis=(1, 2)) / 2.0
+
+
+def node_element_incidence(node_count: int, conn: np.ndarray):
+    """CSR lists of the (element, corner) slots touching each node, for gather assembly.
+
+    Returns (start (N+1,), code (4E,)) with code = 4 * element + corner, sorted by node.
+    """
+    nodes = conn.ravel()
+    codes = np.arange(nodes.size, dtype=np.int64)
+    order = np.argsort(nodes, kind="stable")
+    counts = np.bincount(nodes, minlength=node_count)
+    start = np.concatenate([[0], np.cumsum(counts)])
+    return start.astype(np.int32), codes[order].astype(np.int32)

@@ -1,0 +1,40 @@
+"""The frozen feature record: which physics a scene needs, fixed before any kernel compiles.
+
+Kernels take these flags as ``ti.template()`` arguments and branch with ``ti.static``, so physics
+a scene does not ask for is never compiled (a scene without a strength compiles no erosion; a
+rigid analytic projectile allocates no solid elements).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .geometry.projectile import AnalyticShape
+
+
+@dataclass(frozen=True)
+class Features:
+    """What a model contains and how it is integrated.
+
+    has_erosion: some element material declares a strength; has_contact: a projectile is present;
+    has_friction: contact friction coefficient > 0; has_prescribed: some nodes move at a
+    prescribed velocity; projectile_kind: 'analytic_rigid' or 'none'; analytic_shape: the
+    :class:`AnalyticShape` of an analytic projectile (else None); element_kinds: element blocks
+    present; force_assembly: 'gather' or 'scatter'; fixed_time_step: a user time step replaces the
+    computed one; precision: 'f32' or 'f64'.
+    """
+
+    has_erosion: bool
+    has_contact: bool
+    has_friction: bool
+    has_prescribed: bool
+    projectile_kind: str
+    analytic_shape: AnalyticShape | None
+    element_kinds: tuple[str, ...]
+    force_assembly: str
+    fixed_time_step: bool
+    precision: str
+
+    @property
+    def scatter(self) -> bool:
+        return self.force_assembly == "scatter"

@@ -1,0 +1,154 @@
+"""Explicit central-difference time integration: the only place that sequences kernels.
+
+One step at time t^n (positions x^n, velocities v^{n-1/2}):
+  element forces and stable step at x^n -> erosion -> gather -> contact at x^n ->
+  v^{n+1/2} = v^{n-1/2} + a^n (dt^{n-1/2} + dt^{n+1/2}) / 2,  x^{n+1} = x^n + dt^{n+1/2} v^{n+1/2}
+  -> projectile and clock.
+dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step). Energies are evaluated at
+t^n: kinetic with v^n = v^{n-1/2} + a^n dt^{n-1/2} / 2; work of contact forces over
+[t^{n-1/2}, t^{n+1/2}] as f^n . (v^{n-1/2} dt^{n-1/2} + v^{n+1/2} dt^{n+1/2}) / 2
+(Belytschko, Liu & Moran, ch. 6).
+"""
+
+
+from collections import Counter
+
+from .backend import ti
+from .contact.analytic import analytic_contact
+from .elements.assembly import gather_forces
+from .elements.membrane import membrane_forces
+from .erosion import erode_elements
+from .geometry.mesh import BoundaryKind
+from .model import Model
+from .state import HUGE_TIME_STEP, State
+
+
+@ti.func
+def next_time_step(model: ti.template(), state: ti.template(), fixed: ti.template()):
+    dt = state.dt_stable[None] * model.time_step_safety
+    if ti.static(fixed):
+        dt = model.fixed_time_step
+    return dt
+
+
+@ti.kernel
+def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(),
+                 contact: ti.template(), prescribed: ti.template(), erosion: ti.template(),
+                 scatter: ti.template(), want_energy: ti.i32):
+    """Central-difference update of every live node; kinetic energy and contact work."""
+    dt_new = next_time_step(model, state, fixed)
+    dt_old = state.dt_prev[None]
+    dt_avg = 0.5 * (dt_old + dt_new)
+    for i_n in range(model.node_count):
+        live = True
+        if ti.static(erosion):
+            live = state.node_alive[i_n] != 0
+        if live:
+            bc = model.node_boundary[i_n]
+            v_old = state.node_vel[i_n]
+            f = state.node_force_int[i_n]
+            if ti.static(contact):
+                f += state.node_force_contact[i_n]
+            m = model.node_mass[i_n]
+            v_new = v_old + f / m * dt_avg
+            v_now = v_old + f / m * (0.5 * dt_old)
+            if bc == BoundaryKind.FIXED:
+                v_new = ti.Vector([0.0, 0.0, 0.0])
+                v_now = v_new
+            if ti.static(prescribed):
+                if bc == BoundaryKind.PRESCRIBED:
+                    v_new = model.node_prescribed_velocity[i_n]
+                    v_now = v_new
+                    # the reaction that holds the velocity does work: -(f) . v dt
+                    state.external_work[None] += -ti.f64(f.dot(v_new)) * ti.f64(dt_avg)
+            if ti.static(contact):
+                fc = state.node_force_contact[i_n]
+                if fc.norm_sqr() > 0.0:
+                    state.contact_work[None] += ti.f64(fc.dot(0.5 * (v_old * dt_old + v_new * dt_new)))
+            if want_energy:
+                state.part_kinetic[model.node_ply[i_n]] += 0.5 * ti.f64(m) * ti.f64(v_now.norm_sqr())
+            state.node_vel[i_n] = v_new
+            state.node_disp[i_n] += v_new * dt_new
+        if ti.static(scatter):
+            state.node_force_int[i_n] = ti.Vector([0.0, 0.0, 0.0])
+
+
+@ti.kernel
+def advance_clock(model: ti.template(), state: ti.template(), fixed: ti.template(),
+                  projectile: ti.template(), projectile_mass: ti.f64, projectile_part: ti.i32,
+                  want_energy: ti.i32):
+    """Move the rigid projectile (if any), advance time and reset the per-step reductions."""
+    for _ in range(1):
+        dt_new = next_time_step(model, state, fixed)
+        dt_old = state.dt_prev[None]
+        if ti.static(projectile):
+            force = state.projectile_force[None]
+            v_old = state.projectile_vel[None]
+            acc = force / projectile_mass
+            v_new = v_old + acc * (0.5 * ti.f64(dt_old + dt_new))
+            state.contact_work[None] += force.dot(0.5 * (v_old * ti.f64(dt_old) + v_new * ti.f64(dt_new)))
+            if want_energy:
+                v_now = v_old + acc * (0.5 * ti.f64(dt_old))
+                state.part_kinetic[projectile_part] += 0.5 * projectile_mass * v_now.norm_sqr()
+            state.projectile_pos[None] += v_new * ti.f64(dt_new)
+            state.projectile_vel[None] = v_new
+            state.projectile_force_last[None] = force
+            state.projectile_force[None] = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+        if ti.static(fixed):
+            ti.atomic_max(state.dt_ratio_max[None], dt_new / state.dt_stable[None])
+        state.time[None] += ti.f64(dt_new)
+        state.dt[None] = dt_new
+        state.dt_prev[None] = dt_new
+        state.dt_stable[None] = HUGE_TIME_STEP
+        state.step[None] += 1
+
+
+class Integrator:
+    """Sequences the kernels of one step for a model and its one long-lived state.
+
+    ``launch_counts`` counts kernel launches by name, so tests can prove that absent physics
+    never runs.
+    """
+
+    def __init__(self, model: Model, state: State):
+        self.model = model
+        self.state = state
+        self.features = model.features
+        self.launch_counts: Counter = Counter()
+        shape = model.projectile_shape
+        self._shape_args = ((float(shape.radius), float(shape.half_length), float(shape.fillet))
+                            if shape is not None else (0.0, 0.0, 0.0))
+
+    def step(self, want_energy: bool = False) -> None:
+        m, s, f = self.model, self.state, self.features
+        e = int(want_energy)
+        if e:
+            s.part_kinetic.fill(0.0)
+            s.part_internal.fill(0.0)
+            s.part_hourglass.fill(0.0)
+        if m.quad_count:
+            membrane_forces(m, s, f.has_erosion, f.scatter, e)
+            self.launch_counts["membrane_forces"] += 1
+            if f.has_erosion:
+                erode_elements(m, s)
+                self.launch_counts["erode_elements"] += 1
+            if not f.scatter:
+                gather_forces(m, s)
+                self.launch_counts["gather_forces"] += 1
+        if f.has_contact:
+            c = m.contact
+            analytic_contact(m, s, f.analytic_shape, f.has_friction, f.has_erosion, *self._shape_args,
+                             c.friction, c.penalty_scale)
+            self.launch_counts["analytic_contact"] += 1
+        update_nodes(m, s, f.fixed_time_step, f.has_contact, f.has_prescribed, f.has_erosion, f.scatter, e)
+        self.launch_counts["update_nodes"] += 1
+        advance_clock(m, s, f.fixed_time_step, f.has_contact,
+                      float(getattr(m, "projectile_mass", 1.0)), m.projectile_part, e)
+        self.launch_counts["advance_clock"] += 1
+
+    def compiled_variants(self) -> dict[str, int]:
+        """Number of compiled instantiations of each kernel in this process."""
+        kernels = dict(membrane_forces=membrane_forces, erode_elements=erode_elements,
+                       gather_forces=gather_forces, analytic_contact=analytic_contact,
+                       update_nodes=update_nodes, advance_clock=advance_clock)
+        return {name: len(k._primal.compiled_kernels) for name, k in kernels.items()}

@@ -1,0 +1,110 @@
+"""Results on disk: result.h5 (DESIGN.md section 8) and a ParaView file of the final state.
+
+Every file is written under a temporary name and renamed when complete, so a killed run never
+leaves a file that looks finished.
+
+result.h5 layout (SI units, names carry units):
+  attrs: impact_velocity_m_s, residual_velocity_m_s, perforated, outcome, decision_time_s,
+         config_yaml, config_hash, taichifab_version, arch, precision, wall_time_s, steps,
+         energy_balance_error, element_count, node_count, notes
+  /history/time_s (n,)
+  /history/projectile/{position_m, velocity_m_s, contact_force_N} (n, 3)
+  /history/energy/{ply_k, projectile}/{kinetic_J, internal_J} (n,), ply_k/hourglass_J
+  /history/energy/{total_J, initial_J, hourglass_J, contact_J, friction_J, eroded_J,
+                   external_work_J, balance_error} (n,)
+  /history/impact_point/ply_k/displacement_m (n,) out-of-plane displacement on the shot line
+  /history/back_face/max_deflection_m (n,), /history/contact_nodes, /history/time_step_s
+  /damage/eroded_elements (m,) element ids, /damage/failure_time_s (m,); /damage/ply_k attrs
+  /final/{node_reference_m, node_displacement_m, node_alive, node_ply, node_boundary,
+          quad_connectivity, quad_ply, quad_alive}
+  /model attrs: membrane material values (SI) and the feature record
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from . import __version__
+
+
+def _atomic_target(path: Path) -> Path:
+    return path.with_name(f".{path.name}.partial")
+
+
+def write_result(out_dir: str | Path, result) -> Path:
+    """Write ``out_dir/result.h5`` for a :class:`simulator.RunResult`; returns its path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "result.h5"
+    tmp = _atomic_target(path)
+    s = result.summary
+    with h5py.File(tmp, "w") as h5:
+        a = h5.attrs
+        a["impact_velocity_m_s"] = s["impact_velocity_m_s"]
+        a["residual_velocity_m_s"] = s["residual_velocity_m_s"]
+        a["perforated"] = bool(s["perforated"])
+        a["outcome"] = s["outcome"]
+        a["decision_time_s"] = s["decision_time_s"]
+        a["config_yaml"] = result.loaded.canonical_yaml
+        a["config_hash"] = result.loaded.config_hash
+        a["taichifab_version"] = __version__
+        a["arch"] = s["arch"]
+        a["precision"] = s["precision"]
+        a["wall_time_s"] = s["wall_time_s"]
+        a["steps"] = s["steps"]
+        a["energy_balance_error"] = s["energy_balance_error"]
+        a["element_count"] = s["element_count"]
+        a["node_count"] = s["node_count"]
+        a["max_deflection_m"] = s["max_deflection_m"]
+        a["notes"] = json.dumps(result.notes)
+        hist = h5.create_group("history")
+        for name, values in result.history.items():
+            hist.create_dataset(name, data=np.asarray(values))
+        dmg = h5.create_group("damage")
+        dmg.create_dataset("eroded_elements", data=result.final["eroded_elements"])
+        dmg.create_dataset("failure_time_s", data=result.final["failure_time_s"])
+        for k, count in enumerate(s["eroded_per_ply"]):
+            dmg.create_group(f"ply_{k + 1}").attrs["eroded_count"] = count
+        fin = h5.create_group("final")
+        for name in ("node_reference_m", "node_displacement_m", "node_alive", "node_ply", "node_boundary",
+                     "quad_connectivity", "quad_ply", "quad_alive"):
+            fin.create_dataset(name, data=result.final[name], compression="gzip", compression_opts=4)
+        mdl = h5.create_group("model")
+        for key, value in asdict(result.setup.membrane).items():
+            mdl.attrs[f"membrane_{key}"] = "none" if value is None else value
+        for key, value in asdict(result.setup.features).items():
+            mdl.attrs[f"feature_{key}"] = str(value)
+    os.replace(tmp, path)
+    return path
+
+
+def write_vtu(out_dir: str | Path, result) -> Path:
+    """The deformed final state as ``final.vtu`` (meshio) for ParaView."""
+    import meshio
+
+    out = Path(out_dir)
+    path = out / "final.vtu"
+    tmp = out / ".final.partial.vtu"
+    f = result.final
+    points = f["node_reference_m"] + f["node_displacement_m"]
+    mesh = meshio.Mesh(
+        points=points,
+        cells=[("quad", f["quad_connectivity"])],
+        point_data={"displacement_m": f["node_displacement_m"], "ply": f["node_ply"].astype(np.int32)},
+        cell_data={"alive": [f["quad_alive"].astype(np.int32)], "ply": [f["quad_ply"].astype(np.int32)]},
+    )
+    meshio.write(tmp, mesh, file_format="vtu")
+    os.replace(tmp, path)
+    return path
+
+
+def read_summary(path: str | Path) -> dict:
+    """Root attributes of a result file as a dict (for scripts and tests)."""
+    with h5py.File(path, "r") as h5:
+        return {k: (v.item() if hasattr(v, "item") else v) for k, v in h5.attrs.items()}

@@ -1,0 +1,53 @@
+"""Constitutive laws as Taichi point functions (failure criteria live in failure.py).
+
+Fabric membrane (plane-stress orthotropic, MAT_002 equivalent at small strain): stresses follow
+the engineering strains along the two material (yarn) directions, which are carried by the
+deformation (convected axes), and the shear measured by the change of angle between them.
+Written as a strain energy, so the element is exactly conservative and frame invariant:
+
+    eps_a = |F a0| - 1,  eps_b = |F b0| - 1,  gamma = (F a0 . F b0) / (|F a0| |F b0|)
+    W = d E11 H(eps_a) + d E22 H(eps_b) + d nu12 E22 eps_a eps_b + 1/2 G12 gamma^2
+    sig_a = dW/deps_a = d E11 h(eps_a) + d nu12 E22 eps_b,  tau = G12 gamma,
+    d = 1 / (1 - nu12 nu21)
+
+h is the along-yarn response: linear (h = eps) by default, so a yarn pulled along its axis
+carries T = E A eps as in Smith's theory. Two options describe a dry weave:
+  - crimp toe eps_t > 0: stiffness rising linearly from 0 to E over 0 <= eps < eps_t
+    (h = eps^2 / (2 eps_t)), then h = eps - eps_t / 2: the yarns straighten (decrimp) before
+    they stretch; the curve is offset by eps_t / 2 at full stiffness.
+  - compression ratio r in [0, 1]: h = r eps for eps < 0 (r = 0: yarns buckle, no compression).
+"""
+
+from .backend import ti
+
+
+@ti.func
+def yarn_response(eps, toe, compression):
+    """(h, H): stress per modulus and energy per modulus of one yarn direction, -."""
+    h = eps
+    big_h = 0.5 * eps * eps
+    if eps < 0.0:
+        h = compression * eps
+        big_h = 0.5 * compression * eps * eps
+    elif toe > 0.0:
+        if eps < toe:
+            h = eps * eps / (2.0 * toe)
+            big_h = eps * eps * eps / (6.0 * toe)
+        else:
+            h = eps - 0.5 * toe
+            big_h = toe * toe / 6.0 + 0.5 * (eps * eps - toe * toe) - 0.5 * toe * (eps - toe)
+    return h, big_h
+
+
+@ti.func
+def orthotropic_membrane_stress(eps_a, eps_b, gamma, E11, E22, G12, nu12, toe, compression):
+    """Nominal stresses (sig_a, sig_b, tau), Pa, and strain energy density W, J/m^3."""
+    nu21 = nu12 * E22 / E11
+    d = 1.0 / (1.0 - nu12 * nu21)
+    ha, wa = yarn_response(eps_a, toe, compression)
+    hb, wb = yarn_response(eps_b, toe, compression)
+    sig_a = d * (E11 * ha + nu12 * E22 * eps_b)
+    sig_b = d * (E22 * hb + nu12 * E22 * eps_a)
+    tau = G12 * gamma
+    energy = d * (E11 * wa + E22 * wb + nu12 * E22 * eps_a * eps_b) + 0.5 * G12 * gamma * gamma
+    return sig_a, sig_b, tau, energy

@@ -1,0 +1,161 @@
+"""The static model: everything fixed once built (topology, rest geometry, masses, materials).
+
+Built in one function, :func:`build_model`, from a numpy :class:`FabricMesh`. Fields are struct
+of arrays: one Taichi field per member; vectors keep their 3 components together (AoS within a
+node, ``layout=ti.Layout.AOS`` asked for explicitly) because every kernel reads all three.
+"""
+
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import backend
+from .backend import ti
+from .elements.quad_reference import hourglass_stiffness, lumped_mass, node_element_incidence, quad_reference
+from .features import Features
+from .geometry.mesh import BoundaryKind, FabricMesh
+from .geometry.projectile import RigidShape
+from .homogenise import MembraneProps
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """friction: Coulomb coefficient, -; penalty_scale: k = scale m / dt^2, -."""
+
+    friction: float
+    penalty_scale: float
+
+
+@ti.data_oriented
+class Model:
+    """Fixed data of a simulation. Counts are Python ints; arrays are Taichi fields.
+
+    Nodes (N = node_count):
+      node_ref (N, 3) reference position, m; node_mass (N,) lumped mass, kg;
+      node_boundary (N,) BoundaryKind; node_ply (N,) ply index (0 = impact side);
+      node_half_thickness (N,) contact offset, half the membrane thickness, m;
+      node_prescribed_velocity (N, 3) m/s (only with prescribed nodes);
+      node_elem_start (N+1,), node_elem_code (4E,) incidence for gather assembly (gather only).
+    Membrane quads (E = quad_count):
+      quad_conn (E, 4) node ids; quad_frame (E, 3x2) reference axes e1 (material 1), e2;
+      quad_dndx (E, 4x2) shape gradients at the centre, 1/m; quad_gamma (E, 4) hourglass vectors;
+      quad_volume (E,) reference volume A t, m^3; quad_hg_stiffness (E,) N/m;
+      quad_material (E,) material id; quad_ply (E,) ply index.
+    Materials (M = material_count), plane-stress orthotropic membrane:
+      mat_E11, mat_E22, mat_G12 Pa; mat_nu12 -; mat_strength Pa (0 = none); mat_wave_speed m/s;
+      mat_toe_strain crimp toe, -; mat_compression_ratio stiffness fraction in compression, -.
+    Projectile (analytic rigid): projectile_shape RigidShape (Python), projectile_mass kg.
+    Solver constants: time_step_safety -, fixed_time_step s (0 = computed), contact params.
+    """
+
+    def __init__(self, mesh: FabricMesh, materials: list[MembraneProps], quad_material: np.ndarray,
+                 features: Features, hourglass_coefficient: float, projectile: RigidShape | None,
+                 contact: ContactParams | None, time_step_safety: float, fixed_time_step: float | None):
+        real = backend.real
+        self.features = features
+        self.node_count = mesh.node_count
+        self.quad_count = mesh.quad_count
+        self.ply_count = mesh.ply_count
+        self.part_count = self.ply_count + (1 if projectile is not None else 0)
+        self.projectile_part = self.ply_count if projectile is not None else -1
+        self.material_count = len(materials)
+        self.materials = list(materials)
+        self.mesh = mesh
+        self.projectile_shape = projectile
+        self.contact = contact
+        self.time_step_safety = float(time_step_safety)
+        self.fixed_time_step = float(fixed_time_step or 0.0)
+
+        ref = quad_reference(mesh.node_position, mesh.quad_conn, mesh.quad_axis)
+        thickness = np.array([materials[m].thickness for m in quad_material])
+        density = np.array([materials[m].density for m in quad_material])
+        modulus = np.array([max(materials[m].E11, materials[m].E22) for m in quad_material])
+        self.quad_area_np = ref.area
+        self.quad_mass_np = density * thickness * ref.area
+        self.node_mass_np = lumped_mass(self.node_count, mesh.quad_conn, self.quad_mass_np)
+        node_thickness = np.zeros(self.node_count)
+        np.maximum.at(node_thickness, mesh.quad_conn.ravel(), np.repeat(thickness, 4))
+
+        n, e, m = self.node_count, self.quad_count, self.material_count
+        aos = ti.Layout.AOS
+        self.node_ref = ti.Vector.field(3, real, shape=n, layout=aos)
+        self.node_mass = ti.field(real, shape=n)
+        self.node_boundary = ti.field(ti.i8, shape=n)
+        self.node_ply = ti.field(ti.i32, shape=n)
+        self.node_half_thickness = ti.field(real, shape=n)
+        self.quad_conn = ti.Vector.field(4, ti.i32, shape=e, layout=aos)
+        self.quad_frame = ti.Matrix.field(3, 2, real, shape=e, layout=aos)
+        self.quad_dndx = ti.Matrix.field(4, 2, real, shape=e, layout=aos)
+        self.quad_gamma = ti.Vector.field(4, real, shape=e, layout=aos)
+        self.quad_volume = ti.field(real, shape=e)
+        self.quad_hg_stiffness = ti.field(real, shape=e)
+        self.quad_material = ti.field(ti.i32, shape=e)
+        self.quad_ply = ti.field(ti.i32, shape=e)
+        self.mat_E11 = ti.field(real, shape=m)
+        self.mat_E22 = ti.field(real, shape=m)
+        self.mat_G12 = ti.field(real, shape=m)
+        self.mat_nu12 = ti.field(real, shape=m)
+        self.mat_strength = ti.field(real, shape=m)
+        self.mat_wave_speed = ti.field(real, shape=m)
+        self.mat_toe_strain = ti.field(real, shape=m)
+        self.mat_compression_ratio = ti.field(real, shape=m)
+
+        backend.load(self.node_ref, mesh.node_position)
+        backend.load(self.node_mass, self.node_mass_np)
+        backend.load(self.node_boundary, mesh.node_boundary.astype(np.int8))
+        backend.load(self.node_ply, mesh.node_ply.astype(np.int32))
+        backend.load(self.node_half_thickness, 0.5 * node_thickness)
+        backend.load(self.quad_conn, mesh.quad_conn.astype(np.int32))
+        backend.load(self.quad_frame, ref.frame)
+        backend.load(self.quad_dndx, ref.dndx)
+        backend.load(self.quad_gamma, ref.gamma)
+        backend.load(self.quad_volume, ref.area * thickness)
+        backend.load(self.quad_hg_stiffness, 
+            hourglass_stiffness(hourglass_coefficient, modulus, thickness, ref.area, ref.dndx))
+        backend.load(self.quad_material, quad_material.astype(np.int32))
+        backend.load(self.quad_ply, mesh.quad_ply.astype(np.int32))
+        self.mat_E11.from_numpy(np.array([p.E11 for p in materials]))
+        self.mat_E22.from_numpy(np.array([p.E22 for p in materials]))
+        self.mat_G12.from_numpy(np.array([p.G12 for p in materials]))
+        backend.load(self.mat_nu12, np.array([p.nu12 for p in materials]))
+        backend.load(self.mat_strength, np.array([p.strength or 0.0 for p in materials]))
+        backend.load(self.mat_wave_speed, np.array([p.wave_speed for p in materials]))
+        backend.load(self.mat_toe_strain, np.array([p.toe_strain for p in materials]))
+        backend.load(self.mat_compression_ratio, np.array([p.compression_ratio for p in materials]))
+
+        if features.has_prescribed:
+            self.node_prescribed_velocity = ti.Vector.field(3, real, shape=n, layout=aos)
+            backend.load(self.node_prescribed_velocity, mesh.node_prescribed_velocity)
+        if not features.scatter:
+            start, code = node_element_incidence(n, mesh.quad_conn)
+            self.node_elem_start = ti.field(ti.i32, shape=n + 1)
+            self.node_elem_code = ti.field(ti.i32, shape=max(1, code.size))
+            backend.load(self.node_elem_start, start)
+            backend.load(self.node_elem_code, code if code.size else np.zeros(1, np.int32))
+        if projectile is not None:
+            self.projectile_mass = float(projectile.mass)
+        # nodes the probes follow: the node nearest the shot line in each ply
+        self.impact_node = np.array([self._nearest_on_axis(k) for k in range(self.ply_count)], dtype=np.int32)
+
+    def _nearest_on_axis(self, ply: int, offset=(0.0, 0.0)) -> int:
+        ids = np.flatnonzero(self.mesh.node_ply == ply)
+        d = np.hypot(self.mesh.node_position[ids, 0] - offset[0], self.mesh.node_position[ids, 1] - offset[1])
+        return int(ids[np.argmin(d)])
+
+    def total_fabric_mass(self) -> float:
+        """Mass of all plies, kg (clamped nodes included)."""
+        return float(self.node_mass_np.sum())
+
+
+def build_model(mesh: FabricMesh, materials: list[MembraneProps], features: Features, *,
+                quad_material: np.ndarray | None = None, hourglass_coefficient: float = 0.05,
+                projectile: RigidShape | None = None, contact: ContactParams | None = None,
+                time_step_safety: float = 0.9, fixed_time_step: float | None = None) -> Model:
+    """Build the static model; Taichi must already be initialised (``backend.init``)."""
+    if quad_material is None:
+        quad_material = np.zeros(mesh.quad_count, dtype=np.int32)
+    if features.has_prescribed and not np.any(mesh.node_boundary == BoundaryKind.PRESCRIBED):
+        raise ValueError("features.has_prescribed but the mesh has no prescribed nodes")
+    return Model(mesh, materials, quad_material, features, hourglass_coefficient, projectile,
+                 contact, time_step_safety, fixed_time_step)

@@ -1,0 +1,103 @@
+"""Offscreen images of a run (matplotlib, Agg backend; no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def displacement_map(result, path: str | Path, plies: list[int] | None = None) -> Path:
+    """Top view of plies (reference in-plane positions) coloured by out-of-plane displacement.
+
+    Eroded elements are drawn red; the clamp aperture dashed. Default: first and last ply.
+    """
+    from matplotlib.collections import PolyCollection
+
+    plt = _pyplot()
+    f = result.final
+    n_ply = int(f["node_ply"].max()) + 1
+    if plies is None:
+        plies = sorted({0, n_ply - 1})
+    x_ref = f["node_reference_m"]
+    w = f["node_displacement_m"][:, 2] * 1e3
+    conn = f["quad_connectivity"]
+    alive = f["quad_alive"].astype(bool)
+    w_max = max(1e-6, float(np.max(np.abs(w))))
+    fig, axes = plt.subplots(1, len(plies), figsize=(5.6 * len(plies) + 0.8, 5.2), squeeze=False)
+    scene = result.loaded.scene
+    clamp = scene.target.clamp
+    s = result.summary
+    for ax, k in zip(axes[0], plies):
+        sel = f["quad_ply"] == k
+        polys = x_ref[conn[sel]][:, :, :2] * 1e3
+        colour = w[conn[sel]].mean(axis=1)
+        live = alive[sel]
+        pc = PolyCollection(polys[live], array=colour[live], cmap="viridis", edgecolors="none")
+        pc.set_clim(0.0, w_max)
+        ax.add_collection(pc)
+        if np.any(~live):
+            ax.add_collection(PolyCollection(polys[~live], facecolors="#d62728", edgecolors="none"))
+        if clamp.kind == "circular":
+            ax.add_patch(plt.Circle((0, 0), 0.5 * clamp.diameter_mm, fill=False, ls="--", color="0.4"))
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.set_xlabel("x, warp (mm)")
+        ax.set_ylabel("y, weft (mm)")
+        ax.set_title(f"ply {k + 1}: {int(np.sum(~live))} eroded elements (red)")
+    fig.colorbar(pc, ax=axes[0].tolist(), label="out-of-plane displacement (mm)", shrink=0.85)
+    fig.suptitle(f"{scene.name}: {s['impact_velocity_m_s']:.0f} m/s -> {s['residual_velocity_m_s']:.0f} m/s, "
+                 f"{s['outcome']}, final state at {s['decision_time_s'] * 1e6:.1f} us")
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def history_plot(result, path: str | Path) -> Path:
+    """Energy accounts, projectile velocity and impact-point deflection versus time."""
+    plt = _pyplot()
+    h = result.history
+    t = h["time_s"] * 1e6
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6))
+    n_ply = sum(1 for k in h if k.startswith("energy/ply_") and k.endswith("/kinetic_J"))
+    ax1.plot(t, h["energy/projectile/kinetic_J"], label="projectile kinetic", lw=2)
+    for k in range(n_ply):
+        ax1.plot(t, h[f"energy/ply_{k + 1}/kinetic_J"], label=f"ply {k + 1} kinetic")
+        ax1.plot(t, h[f"energy/ply_{k + 1}/internal_J"], label=f"ply {k + 1} internal")
+    ax1.plot(t, h["energy/hourglass_J"], label="hourglass", ls=":")
+    ax1.plot(t, h["energy/contact_J"], label="contact + friction", ls=":")
+    ax1.plot(t, h["energy/eroded_J"], label="eroded", ls="--")
+    ax1.plot(t, h["energy/total_J"], label="total", color="k", lw=1)
+    ax1.set_xlabel("time (us)")
+    ax1.set_ylabel("energy (J)")
+    ax1.legend(fontsize=8, ncol=2)
+    ax1.set_title(f"energy balance error max {result.summary['energy_balance_error'] * 100:.2f}%")
+    ax2.plot(t, h["projectile/velocity_m_s"][:, 2], color="C0")
+    ax2.set_xlabel("time (us)")
+    ax2.set_ylabel("projectile velocity along the shot line (m/s)", color="C0")
+    ax3 = ax2.twinx()
+    for k in range(n_ply):
+        ax3.plot(t, h[f"impact_point/ply_{k + 1}/displacement_m"] * 1e3, color="C3", alpha=0.4 + 0.6 * (k + 1) / n_ply)
+    ax3.set_ylabel("impact-point deflection (mm)", color="C3")
+    ax2.set_title("projectile and impact point")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_images(out_dir: str | Path, result) -> list[Path]:
+    """All images of a run into ``out_dir``."""
+    out = Path(out_dir)
+    return [displacement_map(result, out / "displacement.png"), history_plot(result, out / "history.png")]

@@ -1,0 +1,321 @@
+"""Build a simulation from a validated scene and run it: the run loop, histories and outcome."""
+
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import backend
+from .analysis import Outcome, OutcomeTracker
+from .config.loader import LoadedScene
+from .config.schema import Scene
+from .errors import ConfigError, SimulationError
+from .features import Features
+from .geometry.membrane import ply_stack
+from .geometry.mesh import FabricMesh
+from .geometry.projectile import RigidShape, rigid_shape
+from .homogenise import MembraneProps, resolve_membrane
+
+
+@dataclass
+class Setup:
+    """Everything derived from a scene before Taichi starts (numpy and Python only)."""
+
+    mesh: FabricMesh
+    membrane: MembraneProps
+    projectile: RigidShape
+    features: Features
+    projectile_start: np.ndarray  # centre, m
+    projectile_velocity: np.ndarray  # m/s
+
+
+def plan(scene: Scene) -> Setup:
+    """Derive mesh, materials, projectile and the feature record from a validated scene."""
+    tgt = scene.target
+    if tgt.model != "macro":
+        raise ConfigError([("target.model", f"{tgt.model!r} is not available in this version; allowed: 'macro'")])
+    membrane = resolve_membrane(tgt.fabric, tgt.membrane_material)
+    h = tgt.element_size_mm * 1e-3
+    size = tgt.size_mm * 1e-3
+    diameter = tgt.clamp.diameter_mm * 1e-3 if tgt.clamp.diameter_mm is not None else None
+    if diameter is not None and tgt.clamp.kind == "circular" and diameter > size:
+        raise ConfigError([("target.clamp.diameter_mm",
+                            f"aperture ({tgt.clamp.diameter_mm} mm) larger than the ply (target.size_mm = {tgt.size_mm})")])
+    if size / h > 4000:
+        raise ConfigError([("target.element_size_mm", "more than 4000 elements along a side; raise it")])
+    mesh = ply_stack(tgt.plies, membrane.thickness, size=size, element_size=h,
+                     clamp_kind=tgt.clamp.kind, clamp_diameter=diameter)
+    shape = rigid_shape(scene.projectile)
+    features = Features(
+        has_erosion=membrane.strength is not None,
+        has_contact=True,
+        has_friction=scene.contact.friction > 0.0,
+        has_prescribed=False,
+        projectile_kind="analytic_rigid",
+        analytic_shape=shape.kind,
+        element_kinds=("membrane_quad",),
+        force_assembly=scene.solver.force_assembly,
+        fixed_time_step=scene.solver.time_step_us is not None,
+        precision=scene.solver.precision,
+    )
+    off = scene.projectile.offset_mm
+    z0 = -0.5 * membrane.thickness - scene.projectile.standoff_mm * 1e-3 - shape.front_extent
+    start = np.array([off[0] * 1e-3, off[1] * 1e-3, z0])
+    velocity = np.array([0.0, 0.0, scene.projectile.velocity_m_s])
+    return Setup(mesh, membrane, shape, features, start, velocity)
+
+
+@dataclass
+class RunResult:
+    """What a run produced, in SI units, ready for io.write_result and render.
+
+    history: name -> array over output samples (see io.py for the names);
+    final: name -> array of the final state; summary: scalar outcome values; notes: warnings.
+    """
+
+    loaded: LoadedScene
+    setup: Setup
+    history: dict
+    final: dict
+    summary: dict
+    notes: list = field(default_factory=list)
+    launch_counts: dict = field(default_factory=dict)
+
+
+def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
+        threads: int | None = None) -> RunResult:
+    """Run a validated scene; ``arch`` overrides solver.arch."""
+    scene = loaded.scene
+    setup = plan(scene)
+    arch = arch or scene.solver.arch
+    backend.init(arch, scene.solver.precision, threads=threads)
+    from .model import ContactParams, build_model
+    from .state import State
+
+    model = build_model(
+        setup.mesh, [setup.membrane], setup.features,
+        hourglass_coefficient=scene.solver.hourglass_coefficient, projectile=setup.projectile,
+        contact=ContactParams(scene.contact.friction, scene.contact.penalty_scale),
+        time_step_safety=scene.solver.time_step_safety,
+        fixed_time_step=None if scene.solver.time_step_us is None else scene.solver.time_step_us * 1e-6)
+    state = State(model)
+    state.set_projectile(setup.projectile_start, setup.projectile_velocity)
+    runner = Runner(model, state, setup, scene, arch)
+    return runner.run(loaded, progress=progress)
+
+
+class Runner:
+    """The host-side run loop: steps in batches between outputs, records, decides, stops."""
+
+    def __init__(self, model, state, setup: Setup, scene: Scene, arch: str):
+        from .integrator import Integrator
+
+        self.model, self.state, self.setup, self.scene, self.arch = model, state, setup, scene, arch
+        self.integrator = Integrator(model, state)
+        self.tracker = OutcomeTracker()
+        self.rows: list[dict] = []
+        self.initial_energy = 0.5 * setup.projectile.mass * float(np.dot(setup.projectile_velocity,
+                                                                          setup.projectile_velocity))
+        from .backend import ti
+
+        self._extent = ti.field(ti.f64, shape=2)
+
+    def run(self, loaded: LoadedScene, progress: bool = True) -> RunResult:
+        from .probes import fabric_extent
+
+        sv = self.scene.solver
+        end_time = sv.end_time_us * 1e-6
+        interval = sv.output_interval_us * 1e-6
+        next_out = 0.0
+        t = 0.0
+        started = wallclock.perf_counter()
+        bar = _Progress(progress, end_time)
+        outcome = None
+        with bar:
+            while t < end_time:
+                if t >= next_out - 1e-15:
+                    self.integrator.step(want_energy=True)
+                    row = self._record(t, fabric_extent)
+                    next_out += interval
+                    bar.update(t, self.state.step[None])
+                    outcome = self._decide(row) if sv.early_stop else None
+                    if outcome is not None:
+                        break
+                else:
+                    dt = float(self.state.dt[None])
+                    batch = int((next_out - t) / dt) - 1 if dt > 0 else 0
+                    for _ in range(max(1, batch)):
+                        self.integrator.step(want_energy=False)
+                t = float(self.state.time[None])
+            backend.sync()
+        wall = wallclock.perf_counter() - started
+        if outcome is None:
+            last = self.rows[-1]
+            self.tracker.finish(last["time"], last["contact_nodes"] > 0, last["vel"][2],
+                                last["rear_z"], last["fabric_max_z"])
+        return self._result(loaded, wall)
+
+    # ---------------------------------------------------------------- recording
+
+    def _record(self, t: float, fabric_extent) -> dict:
+        s, m = self.state, self.model
+        fabric_extent(m, s, m.features.has_erosion, self._extent)
+        extent = self._extent.to_numpy()
+        ke = s.part_kinetic.to_numpy()
+        ie = s.part_internal.to_numpy()
+        hg = s.part_hourglass.to_numpy()
+        pos = np.array(s.projectile_pos[None].to_numpy(), dtype=float)
+        vel = np.array(s.projectile_vel[None].to_numpy(), dtype=float)
+        force = np.array(s.projectile_force_last[None].to_numpy(), dtype=float)
+        disp = _impact_disp(s, m)
+        row = dict(
+            time=t, ke=ke, ie=ie, hg=hg, pos=pos, vel=vel, force=force,
+            contact_J=-float(s.contact_work[None]), friction_J=float(s.friction_work[None]),
+            eroded_J=float(s.eroded_energy[None]), external_J=float(s.external_work[None]),
+            contact_nodes=int(s.contact_nodes[None]), fabric_max_z=float(extent[0]),
+            max_deflection=float(extent[1]), impact_disp=disp, dt=float(s.dt[None]),
+            rear_z=float(pos[2] - self.setup.projectile.rear_extent))
+        s.contact_nodes[None] = 0
+        total = float(ke.sum() + ie.sum() + hg.sum()) + row["contact_J"] + row["eroded_J"]
+        row["total_J"] = total
+        e0 = self.initial_energy
+        row["balance_error"] = (total - e0 - row["external_J"]) / e0 if e0 > 0 else 0.0
+        self.rows.append(row)
+        if not np.isfinite(total) or not np.all(np.isfinite(pos)):
+            raise SimulationError(
+                f"NaN/inf in the solution at t = {t * 1e6:.3f} us; lower solver.time_step_safety "
+                "or solver.time_step_us")
+        if abs(row["balance_error"]) > self.scene.solver.energy_error_limit:
+            stable = float(s.dt[None]) / self.model.time_step_safety
+            hint = ("solver.time_step_us is larger than the stable step "
+                    f"({stable * 1e6:.4g} us)" if self.model.features.fixed_time_step
+                    else "lower solver.time_step_safety")
+            raise SimulationError(
+                f"energy balance error {row['balance_error'] * 100:.1f}% of the initial energy at "
+                f"t = {t * 1e6:.3f} us exceeds solver.energy_error_limit "
+                f"({self.scene.solver.energy_error_limit * 100:.0f}%): the integration is unstable; {hint}")
+        return row
+
+    def _decide(self, row: dict):
+        return self.tracker.update(row["time"], row["contact_nodes"] > 0, row["vel"][2],
+                                   row["rear_z"], row["fabric_max_z"])
+
+    # ---------------------------------------------------------------- result
+
+    def _result(self, loaded: LoadedScene, wall: float) -> RunResult:
+        m, s = self.model, self.state
+        rows = self.rows
+        plies = m.ply_count
+        hist = {
+            "time_s": np.array([r["time"] for r in rows]),
+            "projectile/position_m": np.array([r["pos"] for r in rows]),
+            "projectile/velocity_m_s": np.array([r["vel"] for r in rows]),
+            "projectile/contact_force_N": np.array([r["force"] for r in rows]),
+            "contact_nodes": np.array([r["contact_nodes"] for r in rows], dtype=np.int32),
+            "time_step_s": np.array([r["dt"] for r in rows]),
+            "energy/total_J": np.array([r["total_J"] for r in rows]),
+            "energy/initial_J": np.full(len(rows), self.initial_energy),
+            "energy/hourglass_J": np.array([r["hg"].sum() for r in rows]),
+            "energy/contact_J": np.array([r["contact_J"] for r in rows]),
+            "energy/friction_J": np.array([r["friction_J"] for r in rows]),
+            "energy/eroded_J": np.array([r["eroded_J"] for r in rows]),
+            "energy/external_work_J": np.array([r["external_J"] for r in rows]),
+            "energy/balance_error": np.array([r["balance_error"] for r in rows]),
+            "back_face/max_deflection_m": np.array([r["max_deflection"] for r in rows]),
+        }
+        for k in range(plies):
+            hist[f"energy/ply_{k + 1}/kinetic_J"] = np.array([r["ke"][k] for r in rows])
+            hist[f"energy/ply_{k + 1}/internal_J"] = np.array([r["ie"][k] for r in rows])
+            hist[f"energy/ply_{k + 1}/hourglass_J"] = np.array([r["hg"][k] for r in rows])
+            hist[f"impact_point/ply_{k + 1}/displacement_m"] = np.array([r["impact_disp"][k] for r in rows])
+        p = m.projectile_part
+        hist["energy/projectile/kinetic_J"] = np.array([r["ke"][p] for r in rows])
+        hist["energy/projectile/internal_J"] = np.zeros(len(rows))  # rigid: no strain energy
+
+        alive = s.quad_alive.to_numpy().astype(bool)
+        final = {
+            "node_reference_m": m.mesh.node_position,
+            "node_displacement_m": s.node_disp.to_numpy().astype(np.float64),
+            "node_alive": s.node_alive.to_numpy().astype(np.int8),
+            "node_ply": m.mesh.node_ply,
+            "node_boundary": m.mesh.node_boundary,
+            "quad_connectivity": m.mesh.quad_conn,
+            "quad_ply": m.mesh.quad_ply,
+            "quad_alive": alive.astype(np.int8),
+        }
+        eroded = np.flatnonzero(~alive)
+        fail_time = (s.quad_fail_time.to_numpy()[eroded].astype(np.float64)
+                     if m.features.has_erosion else np.zeros(0))
+        final["eroded_elements"] = eroded.astype(np.int64)
+        final["failure_time_s"] = fail_time
+        tr = self.tracker
+        notes = list(tr.notes)
+        if m.features.fixed_time_step:
+            ratio = float(s.dt_ratio_max[None])
+            if ratio > 1.0:
+                notes.append(f"solver.time_step_us exceeded the stable element step by up to {ratio:.2f}x")
+        summary = dict(
+            impact_velocity_m_s=float(self.setup.projectile_velocity[2]),
+            residual_velocity_m_s=float(tr.residual_velocity),
+            perforated=tr.decided == Outcome.PERFORATED,
+            outcome=tr.decided.value,
+            decision_time_s=float(tr.decision_time),
+            wall_time_s=float(wall),
+            steps=int(s.step[None]),
+            arch=self.arch,
+            precision=self.scene.solver.precision,
+            energy_balance_error=float(np.max(np.abs(hist["energy/balance_error"]))),
+            eroded_per_ply=[int(np.sum(m.mesh.quad_ply[eroded] == k)) for k in range(plies)],
+            element_count=int(m.quad_count),
+            node_count=int(m.node_count),
+            max_deflection_m=float(np.max(hist["back_face/max_deflection_m"])),
+        )
+        return RunResult(loaded, self.setup, hist, final, summary, notes, dict(self.integrator.launch_counts))
+
+
+def _impact_disp(state, model) -> np.ndarray:
+    """Out-of-plane displacement (m) of the node on the shot line, one value per ply."""
+    return np.array([float(state.node_disp[int(i)][2]) for i in model.impact_node])
+
+
+class _Progress:
+    """A rich progress bar: simulated time, steps, ETA. One line when stdout is not a terminal."""
+
+    def __init__(self, enabled: bool, end_time: float):
+        self.enabled = enabled
+        self.end_us = end_time * 1e6
+        self._progress = None
+
+    def __enter__(self):
+        if self.enabled:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self._progress = Progress(
+                TextColumn("simulating"), BarColumn(),
+                TextColumn("{task.completed:7.2f}/{task.total:.1f} us"),
+                TextColumn("{task.fields[steps]} steps"), TimeRemainingColumn(), transient=False)
+            self._progress.__enter__()
+            self._task = self._progress.add_task("run", total=self.end_us, steps=0)
+        return self
+
+    def update(self, t: float, steps: int):
+        if self._progress is not None:
+            self._progress.update(self._task, completed=min(t * 1e6, self.end_us), steps=steps)
+
+    def __exit__(self, *exc):
+        if self._progress is not None:
+            self._progress.__exit__(*exc)
+        return False
+
+
+def summary_line(result: RunResult) -> str:
+    """The one-line summary the CLI prints."""
+    s = result.summary
+    return (f"{result.loaded.scene.name}: impact {s['impact_velocity_m_s']:.1f} m/s -> residual "
+            f"{s['residual_velocity_m_s']:.1f} m/s, {s['outcome']}, "
+            f"{sum(s['eroded_per_ply'])} eroded elements, max deflection {s['max_deflection_m'] * 1e3:.2f} mm, "
+            f"energy error {s['energy_balance_error'] * 100:.2f}%, {s['steps']} steps in "
+            f"{s['wall_time_s']:.1f} s ({s['arch']}, {s['precision']})")
+

@@ -1,0 +1,89 @@
+"""Per-step state: what a time step changes. One long-lived State is updated in place.
+
+Fields exist only for the physics the feature record asks for (no erosion: no failure flags; no
+friction: no tangential history; scatter assembly: no per-element force slots).
+"""
+
+
+import numpy as np
+
+from . import backend
+from .backend import ti
+from .model import Model
+
+HUGE_TIME_STEP = 1.0  # s; "no element has reported a stable step yet"
+
+
+@ti.data_oriented
+class State:
+    """Time-varying data.
+
+    Nodes: node_disp (N, 3) displacement from node_ref, m (kept instead of positions so f32
+      strains stay accurate); node_vel (N, 3) velocity at the last half step, m/s;
+      node_force_int (N, 3) internal force, N; node_force_contact (N, 3) contact force, N;
+      node_alive (N,) 1 while some element holds the node; node_live_elems (N,) live elements
+      on the node (erosion only); node_friction (N, 3) tangential friction force history, N.
+    Quads: quad_alive (E,); quad_force (4E, 3) per-corner forces for gather assembly, N;
+      quad_failing (E,) failure criterion met this step; quad_fail_time (E,) s (-1 = intact);
+      quad_strain_energy (E,) J, written on failure: the energy moved to the eroded account.
+    Projectile: projectile_pos, projectile_vel (3,) m, m/s; projectile_force (3,) N being
+      accumulated; projectile_force_last (3,) N of the last completed step.
+    Clock: time (f64) s; dt, dt_prev, dt_stable s; step; dt_ratio_max (fixed step / stable).
+    Energy accounts, f64, J: part_kinetic, part_internal, part_hourglass (P parts: plies then
+      projectile), contact_work (work done by contact forces on all bodies), friction_work
+      (estimated frictional dissipation), eroded_energy, external_work (by prescribed nodes).
+    Counters: contact_nodes (nodes in contact in the last step).
+    """
+
+    def __init__(self, model: Model):
+        real = backend.real
+        f = model.features
+        n, e, p = model.node_count, model.quad_count, max(1, model.part_count)
+        aos = ti.Layout.AOS
+        self.node_disp = ti.Vector.field(3, real, shape=n, layout=aos)
+        self.node_vel = ti.Vector.field(3, real, shape=n, layout=aos)
+        self.node_force_int = ti.Vector.field(3, real, shape=n, layout=aos)
+        self.node_force_contact = ti.Vector.field(3, real, shape=n, layout=aos)
+        self.node_alive = ti.field(ti.i8, shape=n)
+        self.quad_alive = ti.field(ti.i8, shape=e)
+        self.quad_force = ti.Vector.field(3, real, shape=4 * e, layout=aos) if not f.scatter else None
+        self.quad_failing = ti.field(ti.i8, shape=e) if f.has_erosion else None
+        self.quad_fail_time = ti.field(ti.f32, shape=e) if f.has_erosion else None
+        self.quad_strain_energy = ti.field(ti.f64, shape=e) if f.has_erosion else None
+        self.node_live_elems = ti.field(ti.i32, shape=n) if f.has_erosion else None
+        self.node_friction = (ti.Vector.field(3, real, shape=n, layout=aos)
+                              if f.has_contact and f.has_friction else None)
+        self.projectile_pos = ti.Vector.field(3, ti.f64, shape=())
+        self.projectile_vel = ti.Vector.field(3, ti.f64, shape=())
+        self.projectile_force = ti.Vector.field(3, ti.f64, shape=())
+        self.projectile_force_last = ti.Vector.field(3, ti.f64, shape=())
+        self.time = ti.field(ti.f64, shape=())
+        self.dt = ti.field(real, shape=())
+        self.dt_prev = ti.field(real, shape=())
+        self.dt_stable = ti.field(real, shape=())
+        self.dt_ratio_max = ti.field(real, shape=())
+        self.step = ti.field(ti.i32, shape=())
+        self.part_kinetic = ti.field(ti.f64, shape=p)
+        self.part_internal = ti.field(ti.f64, shape=p)
+        self.part_hourglass = ti.field(ti.f64, shape=p)
+        self.contact_work = ti.field(ti.f64, shape=())
+        self.friction_work = ti.field(ti.f64, shape=())
+        self.eroded_energy = ti.field(ti.f64, shape=())
+        self.external_work = ti.field(ti.f64, shape=())
+        self.contact_nodes = ti.field(ti.i32, shape=())
+
+        self.node_alive.fill(1)
+        self.quad_alive.fill(1)
+        if f.has_erosion:
+            self.quad_fail_time.fill(-1.0)
+            counts = np.bincount(model.mesh.quad_conn.ravel(), minlength=n).astype(np.int32)
+            backend.load(self.node_live_elems, counts)
+        self.dt_stable[None] = HUGE_TIME_STEP
+
+    def set_projectile(self, position, velocity) -> None:
+        """Initial projectile centre (m) and velocity (m/s)."""
+        self.projectile_pos[None] = list(map(float, position))
+        self.projectile_vel[None] = list(map(float, velocity))
+
+    def set_node_velocity(self, velocity: np.ndarray) -> None:
+        backend.load(self.node_vel, np.asarray(velocity, dtype=np.float64))
