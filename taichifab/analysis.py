@@ -1,8 +1,9 @@
 """Run outcome: perforation, rebound and residual velocity (DESIGN.md section 9).
 
-Perforated = the projectile's rearmost point is past the rearmost live fabric by a margin and
-the contact force has been zero for a while; residual velocity = the projectile's velocity along
-the shot line (+z) then. A stopped projectile has a residual velocity <= 0.
+Perforated = no live fabric is left in the projectile's way (inside its footprint, ahead of its
+rear, not outrunning it: probes.fabric_probe) and the contact force has been zero for a while;
+residual velocity = the projectile's velocity along the shot line (+z) then. A stopped
+projectile has a residual velocity <= 0.
 """
 
 from __future__ import annotations
@@ -22,12 +23,10 @@ class Outcome(str, Enum):
 class OutcomeTracker:
     """Watches the projectile at output cadence and decides when the impact is over.
 
-    window: how long the contact force must have been zero, s; margin: how far the rear of the
-    projectile must be past the rearmost live fabric node, m.
+    window: how long the contact force must have been zero, s.
     """
 
     window: float = 2.0e-6
-    margin: float = 0.5e-3
     last_contact_time: float = 0.0
     touched: bool = False
     decided: Outcome | None = None
@@ -35,8 +34,8 @@ class OutcomeTracker:
     residual_velocity: float | None = None
     notes: list[str] = field(default_factory=list)
 
-    def update(self, time: float, in_contact: bool, velocity_z: float, rear_z: float,
-               fabric_max_z: float) -> Outcome | None:
+    def update(self, time: float, in_contact: bool, velocity_z: float,
+               blocking_nodes: int) -> Outcome | None:
         """Feed one output sample; return the outcome once it is decided."""
         if self.decided is not None:
             return self.decided
@@ -46,18 +45,17 @@ class OutcomeTracker:
             return None
         if not self.touched or time - self.last_contact_time < self.window:
             return None
-        if rear_z > fabric_max_z + self.margin and velocity_z > 0.0:
+        if blocking_nodes == 0 and velocity_z > 0.0:
             return self._decide(Outcome.PERFORATED, time, velocity_z)
         if velocity_z < 0.0:
             return self._decide(Outcome.REBOUNDED, time, velocity_z)
         return None
 
-    def finish(self, time: float, in_contact: bool, velocity_z: float, rear_z: float,
-               fabric_max_z: float) -> Outcome:
+    def finish(self, time: float, in_contact: bool, velocity_z: float, blocking_nodes: int) -> Outcome:
         """Classify at the end time when no earlier decision was made."""
         if self.decided is not None:
             return self.decided
-        if not in_contact and velocity_z > 0.0 and rear_z > fabric_max_z:
+        if not in_contact and velocity_z > 0.0 and blocking_nodes == 0:
             self.notes.append("perforation decided at the end time, before the contact-free window closed")
             return self._decide(Outcome.PERFORATED, time, velocity_z)
         if velocity_z <= 0.0:

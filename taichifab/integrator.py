@@ -66,7 +66,9 @@ def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(
                 if fc.norm_sqr() > 0.0:
                     state.contact_work[None] += ti.f64(fc.dot(0.5 * (v_old * dt_old + v_new * dt_new)))
             if want_energy:
-                state.part_kinetic[model.node_ply[i_n]] += 0.5 * ti.f64(m) * ti.f64(v_now.norm_sqr())
+                i_p = model.node_ply[i_n]
+                state.part_kinetic[i_p] += 0.5 * ti.f64(m) * ti.f64(v_now.norm_sqr())
+                state.part_momentum[i_p] += ti.f64(m) * ti.cast(v_now, ti.f64)
             state.node_vel[i_n] = v_new
             state.node_disp[i_n] += v_new * dt_new
         if ti.static(scatter):
@@ -90,6 +92,7 @@ def advance_clock(model: ti.template(), state: ti.template(), fixed: ti.template
             if want_energy:
                 v_now = v_old + acc * (0.5 * ti.f64(dt_old))
                 state.part_kinetic[projectile_part] += 0.5 * projectile_mass * v_now.norm_sqr()
+                state.part_momentum[projectile_part] = projectile_mass * v_now
             state.projectile_pos[None] += v_new * ti.f64(dt_new)
             state.projectile_vel[None] = v_new
             state.projectile_force_last[None] = force
@@ -126,6 +129,7 @@ class Integrator:
             s.part_kinetic.fill(0.0)
             s.part_internal.fill(0.0)
             s.part_hourglass.fill(0.0)
+            s.part_momentum.fill(0.0)
         if m.quad_count:
             membrane_forces(m, s, f.has_erosion, f.scatter, e)
             self.launch_counts["membrane_forces"] += 1
@@ -146,7 +150,11 @@ class Integrator:
                       float(getattr(m, "projectile_mass", 1.0)), m.projectile_part, e)
         self.launch_counts["advance_clock"] += 1
 
-    def compiled_variants(self) -> dict[str, int]:
+    def sync(self) -> None:
+        ti.sync()
+
+    @staticmethod
+    def compiled_variants() -> dict[str, int]:
         """Number of compiled instantiations of each kernel in this process."""
         kernels = dict(membrane_forces=membrane_forces, erode_elements=erode_elements,
                        gather_forces=gather_forces, analytic_contact=analytic_contact,

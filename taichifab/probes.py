@@ -5,17 +5,29 @@ from .geometry.mesh import BoundaryKind
 
 
 @ti.kernel
-def fabric_extent(model: ti.template(), state: ti.template(), erosion: ti.template(),
-                  out: ti.template()):
-    """out[0] = largest z of any live fabric node (m); out[1] = largest |u_z| of a free node (m)."""
-    out[0] = -1e30
+def fabric_probe(model: ti.template(), state: ti.template(), erosion: ti.template(),
+                 radius: ti.f64, rear_extent: ti.f64, out: ti.template()):
+    """Fabric still in the projectile's way, and the largest deflection.
+
+    out[0] = number of live fabric nodes that could still stop the projectile: inside its
+    footprint (radius + 1 mm about the shot line through its centre), ahead of its rear, and
+    not outrunning it along +z (debris flung ahead faster than the projectile cannot stop it);
+    out[1] = largest |u_z| of a live free node, m.
+    """
+    out[0] = 0.0
     out[1] = 0.0
+    centre = state.projectile_pos[None]
+    v_proj = state.projectile_vel[None][2]
+    reach = radius + 1e-3
     for i_n in range(model.node_count):
-        live = True
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED
         if ti.static(erosion):
-            live = state.node_alive[i_n] != 0
+            live = live and state.node_alive[i_n] != 0
         if live:
-            z = model.node_ref[i_n][2] + state.node_disp[i_n][2]
-            ti.atomic_max(out[0], ti.f64(z))
-            if model.node_boundary[i_n] != BoundaryKind.FIXED:
-                ti.atomic_max(out[1], ti.f64(ti.abs(state.node_disp[i_n][2])))
+            x = ti.cast(model.node_ref[i_n] + state.node_disp[i_n], ti.f64)
+            dx = x[0] - centre[0]
+            dy = x[1] - centre[1]
+            if (dx * dx + dy * dy < reach * reach and x[2] > centre[2] - rear_extent
+                    and ti.f64(state.node_vel[i_n][2]) < v_proj):
+                out[0] += 1.0
+            ti.atomic_max(out[1], ti.f64(ti.abs(state.node_disp[i_n][2])))

@@ -56,7 +56,7 @@ def displacement_map(result, path: str | Path, plies: list[int] | None = None) -
         ax.set_title(f"ply {k + 1}: {int(np.sum(~live))} eroded elements (red)")
     fig.colorbar(pc, ax=axes[0].tolist(), label="out-of-plane displacement (mm)", shrink=0.85)
     fig.suptitle(f"{scene.name}: {s['impact_velocity_m_s']:.0f} m/s -> {s['residual_velocity_m_s']:.0f} m/s, "
-                 f"{s['outcome']}, final state at {s['decision_time_s'] * 1e6:.1f} us")
+                 f"{s['outcome']}, state at {s['decision_time_s'] * 1e6:.1f} us", fontsize=10)
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -70,25 +70,25 @@ def history_plot(result, path: str | Path) -> Path:
     t = h["time_s"] * 1e6
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6))
     n_ply = sum(1 for k in h if k.startswith("energy/ply_") and k.endswith("/kinetic_J"))
-    ax1.plot(t, h["energy/projectile/kinetic_J"], label="projectile kinetic", lw=2)
+    e0 = h["energy/initial_J"][0]
+    ax1.plot(t, e0 - h["energy/projectile/kinetic_J"], label="projectile kinetic energy lost", color="k", lw=2)
     for k in range(n_ply):
         ax1.plot(t, h[f"energy/ply_{k + 1}/kinetic_J"], label=f"ply {k + 1} kinetic")
         ax1.plot(t, h[f"energy/ply_{k + 1}/internal_J"], label=f"ply {k + 1} internal")
     ax1.plot(t, h["energy/hourglass_J"], label="hourglass", ls=":")
     ax1.plot(t, h["energy/contact_J"], label="contact + friction", ls=":")
     ax1.plot(t, h["energy/eroded_J"], label="eroded", ls="--")
-    ax1.plot(t, h["energy/total_J"], label="total", color="k", lw=1)
     ax1.set_xlabel("time (us)")
     ax1.set_ylabel("energy (J)")
     ax1.legend(fontsize=8, ncol=2)
-    ax1.set_title(f"energy balance error max {result.summary['energy_balance_error'] * 100:.2f}%")
+    ax1.set_title(f"where the energy goes (balance error max {result.summary['energy_balance_error'] * 100:.2f}%)")
     ax2.plot(t, h["projectile/velocity_m_s"][:, 2], color="C0")
     ax2.set_xlabel("time (us)")
     ax2.set_ylabel("projectile velocity along the shot line (m/s)", color="C0")
     ax3 = ax2.twinx()
     for k in range(n_ply):
         ax3.plot(t, h[f"impact_point/ply_{k + 1}/displacement_m"] * 1e3, color="C3", alpha=0.4 + 0.6 * (k + 1) / n_ply)
-    ax3.set_ylabel("impact-point deflection (mm)", color="C3")
+    ax3.set_ylabel("deflection on the shot line (mm, frozen once eroded)", color="C3")
     ax2.set_title("projectile and impact point")
     fig.tight_layout()
     path = Path(path)

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time as wallclock
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import backend
 from .analysis import Outcome, OutcomeTracker
 from .config.loader import LoadedScene
 from .config.schema import Scene
@@ -37,6 +37,9 @@ def plan(scene: Scene) -> Setup:
     if tgt.model != "macro":
         raise ConfigError([("target.model", f"{tgt.model!r} is not available in this version; allowed: 'macro'")])
     membrane = resolve_membrane(tgt.fabric, tgt.membrane_material)
+    if membrane.strength is not None and tgt.membrane_strength_scale != 1.0:
+        membrane = dataclasses.replace(membrane, strength=membrane.strength * tgt.membrane_strength_scale,
+                                       label=f"{membrane.label} x{tgt.membrane_strength_scale:g} strength")
     h = tgt.element_size_mm * 1e-3
     size = tgt.size_mm * 1e-3
     diameter = tgt.clamp.diameter_mm * 1e-3 if tgt.clamp.diameter_mm is not None else None
@@ -90,6 +93,8 @@ def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
     scene = loaded.scene
     setup = plan(scene)
     arch = arch or scene.solver.arch
+    from . import backend
+
     backend.init(arch, scene.solver.precision, threads=threads)
     from .model import ContactParams, build_model
     from .state import State
@@ -120,10 +125,10 @@ class Runner:
                                                                           setup.projectile_velocity))
         from .backend import ti
 
-        self._extent = ti.field(ti.f64, shape=2)
+        self._probe = ti.field(ti.f64, shape=2)
 
     def run(self, loaded: LoadedScene, progress: bool = True) -> RunResult:
-        from .probes import fabric_extent
+        from .probes import fabric_probe
 
         sv = self.scene.solver
         end_time = sv.end_time_us * 1e-6
@@ -137,7 +142,7 @@ class Runner:
             while t < end_time:
                 if t >= next_out - 1e-15:
                     self.integrator.step(want_energy=True)
-                    row = self._record(t, fabric_extent)
+                    row = self._record(t, fabric_probe)
                     next_out += interval
                     bar.update(t, self.state.step[None])
                     outcome = self._decide(row) if sv.early_stop else None
@@ -149,34 +154,35 @@ class Runner:
                     for _ in range(max(1, batch)):
                         self.integrator.step(want_energy=False)
                 t = float(self.state.time[None])
-            backend.sync()
+            self.integrator.sync()
         wall = wallclock.perf_counter() - started
         if outcome is None:
             last = self.rows[-1]
             self.tracker.finish(last["time"], last["contact_nodes"] > 0, last["vel"][2],
-                                last["rear_z"], last["fabric_max_z"])
+                                last["blocking_nodes"])
         return self._result(loaded, wall)
 
     # ---------------------------------------------------------------- recording
 
-    def _record(self, t: float, fabric_extent) -> dict:
+    def _record(self, t: float, fabric_probe) -> dict:
         s, m = self.state, self.model
-        fabric_extent(m, s, m.features.has_erosion, self._extent)
-        extent = self._extent.to_numpy()
+        shape = self.setup.projectile
+        fabric_probe(m, s, m.features.has_erosion, shape.radius, shape.rear_extent, self._probe)
+        probe = self._probe.to_numpy()
         ke = s.part_kinetic.to_numpy()
         ie = s.part_internal.to_numpy()
         hg = s.part_hourglass.to_numpy()
+        momentum = s.part_momentum.to_numpy()
         pos = np.array(s.projectile_pos[None].to_numpy(), dtype=float)
         vel = np.array(s.projectile_vel[None].to_numpy(), dtype=float)
         force = np.array(s.projectile_force_last[None].to_numpy(), dtype=float)
         disp = _impact_disp(s, m)
         row = dict(
-            time=t, ke=ke, ie=ie, hg=hg, pos=pos, vel=vel, force=force,
+            time=t, ke=ke, ie=ie, hg=hg, momentum=momentum, pos=pos, vel=vel, force=force,
             contact_J=-float(s.contact_work[None]), friction_J=float(s.friction_work[None]),
             eroded_J=float(s.eroded_energy[None]), external_J=float(s.external_work[None]),
-            contact_nodes=int(s.contact_nodes[None]), fabric_max_z=float(extent[0]),
-            max_deflection=float(extent[1]), impact_disp=disp, dt=float(s.dt[None]),
-            rear_z=float(pos[2] - self.setup.projectile.rear_extent))
+            contact_nodes=int(s.contact_nodes[None]), blocking_nodes=int(probe[0]),
+            max_deflection=float(probe[1]), impact_disp=disp, dt=float(s.dt[None]))
         s.contact_nodes[None] = 0
         total = float(ke.sum() + ie.sum() + hg.sum()) + row["contact_J"] + row["eroded_J"]
         row["total_J"] = total
@@ -200,7 +206,7 @@ class Runner:
 
     def _decide(self, row: dict):
         return self.tracker.update(row["time"], row["contact_nodes"] > 0, row["vel"][2],
-                                   row["rear_z"], row["fabric_max_z"])
+                                   row["blocking_nodes"])
 
     # ---------------------------------------------------------------- result
 
@@ -223,16 +229,18 @@ class Runner:
             "energy/eroded_J": np.array([r["eroded_J"] for r in rows]),
             "energy/external_work_J": np.array([r["external_J"] for r in rows]),
             "energy/balance_error": np.array([r["balance_error"] for r in rows]),
-            "back_face/max_deflection_m": np.array([r["max_deflection"] for r in rows]),
+            "back_face/max_node_deflection_m": np.array([r["max_deflection"] for r in rows]),
         }
         for k in range(plies):
             hist[f"energy/ply_{k + 1}/kinetic_J"] = np.array([r["ke"][k] for r in rows])
             hist[f"energy/ply_{k + 1}/internal_J"] = np.array([r["ie"][k] for r in rows])
             hist[f"energy/ply_{k + 1}/hourglass_J"] = np.array([r["hg"][k] for r in rows])
             hist[f"impact_point/ply_{k + 1}/displacement_m"] = np.array([r["impact_disp"][k] for r in rows])
+            hist[f"momentum/ply_{k + 1}_kg_m_s"] = np.array([r["momentum"][k] for r in rows])
         p = m.projectile_part
         hist["energy/projectile/kinetic_J"] = np.array([r["ke"][p] for r in rows])
         hist["energy/projectile/internal_J"] = np.zeros(len(rows))  # rigid: no strain energy
+        hist["momentum/projectile_kg_m_s"] = np.array([r["momentum"][p] for r in rows])
 
         alive = s.quad_alive.to_numpy().astype(bool)
         final = {
@@ -270,9 +278,21 @@ class Runner:
             eroded_per_ply=[int(np.sum(m.mesh.quad_ply[eroded] == k)) for k in range(plies)],
             element_count=int(m.quad_count),
             node_count=int(m.node_count),
-            max_deflection_m=float(np.max(hist["back_face/max_deflection_m"])),
+            max_deflection_m=_peak_deflection(hist, plies),
         )
         return RunResult(loaded, self.setup, hist, final, summary, notes, dict(self.integrator.launch_counts))
+
+
+def _peak_deflection(hist: dict, plies: int) -> float:
+    """Largest deflection of the last ply on the shot line, m, up to its first erosion.
+
+    After the first element erodes the shot-line node may be debris, whose motion is not a
+    deflection of the fabric.
+    """
+    w = hist[f"impact_point/ply_{plies}/displacement_m"]
+    eroding = np.flatnonzero(hist["energy/eroded_J"] > 0.0)
+    end = eroding[0] + 1 if eroding.size else len(w)
+    return float(np.max(w[:end]))
 
 
 def _impact_disp(state, model) -> np.ndarray:

@@ -30,7 +30,7 @@ class State:
       accumulated; projectile_force_last (3,) N of the last completed step.
     Clock: time (f64) s; dt, dt_prev, dt_stable s; step; dt_ratio_max (fixed step / stable).
     Energy accounts, f64, J: part_kinetic, part_internal, part_hourglass (P parts: plies then
-      projectile), contact_work (work done by contact forces on all bodies), friction_work
+      projectile); part_momentum (P, 3) momentum at t^n, kg m/s; contact_work (work done by contact forces on all bodies), friction_work
       (estimated frictional dissipation), eroded_energy, external_work (by prescribed nodes).
     Counters: contact_nodes (nodes in contact in the last step).
     """
@@ -66,6 +66,7 @@ class State:
         self.part_kinetic = ti.field(ti.f64, shape=p)
         self.part_internal = ti.field(ti.f64, shape=p)
         self.part_hourglass = ti.field(ti.f64, shape=p)
+        self.part_momentum = ti.Vector.field(3, ti.f64, shape=p)
         self.contact_work = ti.field(ti.f64, shape=())
         self.friction_work = ti.field(ti.f64, shape=())
         self.eroded_energy = ti.field(ti.f64, shape=())

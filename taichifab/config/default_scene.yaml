@@ -10,10 +10,16 @@ target:
   element_size_mm: 0.4
   fabric: {$ref: fabric/kevlar_s706}
   membrane_material: matched
+  # The matched membrane's strength is the yarn strength carried over per width (0.869 GPa,
+  # failure at the yarn failure strain 3.81 %). With it this membrane is perforated from about
+  # 50 m/s, below the experiment's band. Calibrated on the Yu et al. single-ply data only
+  # (stop at 83 m/s, perforation at 147 m/s, absorbed energy falling above 147 m/s) at
+  # element_size_mm 0.4: x1.6 (1.39 GPa). See README, "Calibration".
+  membrane_strength_scale: 1.6
   clamp: {kind: circular, diameter_mm: 50.8}
 projectile:
   $ref: projectile/sphere_5_56mm
-  velocity_m_s: 300
+  velocity_m_s: 250
   rigid: true
 contact:
   friction: 0.2

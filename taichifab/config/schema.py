@@ -108,6 +108,10 @@ class Target(Strict):
         default="matched",
         description="'matched' (mass per area and tension stiffness per width of the yarns), "
                     "'seed' (the source's values), or explicit values")
+    membrane_strength_scale: float = Field(
+        default=1.0, gt=0, le=10,
+        description="multiplies the membrane strength: the macro model's calibration knob (its failure "
+                    "at single elements under the projectile is mesh-sensitive), -")
     clamp: Clamp
 
 

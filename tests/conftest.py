@@ -1,0 +1,20 @@
+"""Shared helpers: tiny scenes that run in seconds on a 2-core CPU."""
+
+import pytest
+
+from taichifab.config import load_config
+
+TINY = [
+    "target.size_mm=14", "target.element_size_mm=0.5", "target.clamp.diameter_mm=12",
+    "solver.end_time_us=80", "output.images=false",
+]
+
+
+def tiny_scene(*overrides):
+    """The default scene shrunk to a 12 mm aperture and 0.5 mm elements (about 450 elements)."""
+    return load_config(None, TINY + list(overrides))
+
+
+@pytest.fixture
+def tiny():
+    return tiny_scene

@@ -1,0 +1,118 @@
+"""One-point membrane quad: patch test, frame invariance, forces = -dW/du, hourglass control."""
+
+import math
+
+import numpy as np
+import pytest
+
+from taichifab import backend
+from taichifab.features import Features
+from taichifab.geometry.membrane import square_ply
+from taichifab.homogenise import MembraneProps
+
+MEMBRANE = MembraneProps(density=800.0, thickness=0.23e-3, E11=20e9, E22=10e9, G12=1e9, nu12=0.2,
+                         strength=None, label="test")
+FEATURES = Features(has_erosion=False, has_contact=False, has_friction=False, has_prescribed=False,
+                    projectile_kind="none", analytic_shape=None, element_kinds=("membrane_quad",),
+                    force_assembly="gather", fixed_time_step=False, precision="f64")
+
+
+def _patch(distort=True):
+    mesh = square_ply(0.003, 1e-3, "free", None)
+    if distort:  # move interior nodes so the quads are general (not parallelograms)
+        interior = np.flatnonzero(np.all(np.abs(mesh.node_position[:, :2]) < 1.4e-3, axis=1))
+        rng = np.random.default_rng(3)
+        mesh.node_position[interior, :2] += rng.uniform(-2e-4, 2e-4, (len(interior), 2))
+    return mesh
+
+
+def _forces(mesh, disp, material=MEMBRANE, hourglass=0.05, scatter=False):
+    backend.init("cpu", "f64")
+    from taichifab.elements.assembly import gather_forces
+    from taichifab.elements.membrane import membrane_forces
+    from taichifab.model import build_model
+    from taichifab.state import State
+
+    feats = Features(**{**FEATURES.__dict__, "force_assembly": "scatter" if scatter else "gather"})
+    model = build_model(mesh, [material], feats, hourglass_coefficient=hourglass)
+    state = State(model)
+    backend.load(state.node_disp, disp)
+    state.part_internal.fill(0.0)
+    state.part_hourglass.fill(0.0)
+    membrane_forces(model, state, False, scatter, 1)
+    if not scatter:
+        gather_forces(model, state)
+    return (state.node_force_int.to_numpy(), float(state.part_internal[0]), float(state.part_hourglass[0]),
+            float(state.dt_stable[None]), model)
+
+
+def test_constant_strain_patch_is_exact():
+    mesh = _patch()
+    X = mesh.node_position
+    ex, ey = 0.01, -0.002
+    disp = np.column_stack([ex * X[:, 0], ey * X[:, 1], np.zeros(len(X))])
+    f, energy, hg, _, model = _forces(mesh, disp)
+    boundary = np.any(np.isclose(np.abs(X[:, :2]), 1.5e-3), axis=1)
+    # interior nodes in equilibrium under a uniform strain, for distorted quads too
+    assert np.abs(f[~boundary]).max() < 1e-9 * np.abs(f).max()
+    # the energy is the closed-form one: W = d/2 (E11 ex^2 + E22 ey^2 + 2 nu12 E22 ex ey) V
+    m = MEMBRANE
+    d = 1.0 / (1.0 - m.nu12 * m.nu12 * m.E22 / m.E11)
+    w = 0.5 * d * (m.E11 * ex**2 + m.E22 * ey**2 + 2 * m.nu12 * m.E22 * ex * ey)
+    volume = 0.003**2 * m.thickness
+    assert energy == pytest.approx(w * volume, rel=1e-9)
+    assert hg == pytest.approx(0.0, abs=1e-12 * energy)  # a linear field excites no hourglass
+    # internal force on the x = +L/2 edge balances the traction sig_x * t * L pulling it
+    right = np.isclose(X[:, 0], 1.5e-3)
+    sig_x = d * (m.E11 * ex + m.nu12 * m.E22 * ey)
+    assert -f[right, 0].sum() == pytest.approx(sig_x * m.thickness * 0.003, rel=1e-9)
+
+
+def test_rigid_rotation_costs_nothing_and_strain_survives_rotation():
+    mesh = _patch()
+    X = mesh.node_position
+    c, s = math.cos(0.7), math.sin(0.7)
+    R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    f, energy, hg, _, _ = _forces(mesh, X @ R.T - X)
+    assert energy == pytest.approx(0.0, abs=1e-18) and hg == pytest.approx(0.0, abs=1e-18)
+    assert np.abs(f).max() < 1e-6
+    stretched = X * [1.01, 1.0, 1.0]
+    _, e_flat, _, _, _ = _forces(mesh, stretched - X)
+    _, e_rot, _, _, _ = _forces(mesh, stretched @ R.T - X)
+    assert e_rot == pytest.approx(e_flat, rel=1e-9)
+
+
+@pytest.mark.parametrize("scatter", [False, True])
+def test_forces_are_the_energy_gradient(scatter):
+    mesh = _patch()
+    rng = np.random.default_rng(7)
+    disp = rng.normal(scale=2e-5, size=(mesh.node_count, 3))
+    f, e0, h0, _, _ = _forces(mesh, disp, scatter=scatter)
+    for i_n, k in [(5, 0), (6, 2), (9, 1)]:
+        step = 1e-9
+        plus = disp.copy()
+        plus[i_n, k] += step
+        minus = disp.copy()
+        minus[i_n, k] -= step
+        _, ep, hp, _, _ = _forces(mesh, plus, scatter=scatter)
+        _, em, hm, _, _ = _forces(mesh, minus, scatter=scatter)
+        numeric = -((ep + hp) - (em + hm)) / (2 * step)
+        assert f[i_n, k] == pytest.approx(numeric, rel=1e-5, abs=1e-6 * np.abs(f).max())
+
+
+def test_hourglass_mode_is_resisted_and_counted():
+    mesh = square_ply(0.002, 1e-3, "free", None)  # 2 x 2 quads
+    X = mesh.node_position
+    pattern = np.sign(np.round(X[:, 0] / 1e-3)) * np.sign(np.round(X[:, 1] / 1e-3))  # checkerboard
+    disp = np.column_stack([1e-6 * pattern, np.zeros(len(X)), np.zeros(len(X))])
+    _, energy, hg, _, _ = _forces(mesh, disp, hourglass=0.05)
+    assert hg > 0.0
+    _, _, hg_none, _, _ = _forces(mesh, disp, hourglass=0.0)
+    assert hg_none == 0.0
+
+
+def test_stable_step_is_length_over_wave_speed():
+    mesh = square_ply(0.004, 0.5e-3, "free", None)
+    _, _, _, dt, model = _forces(mesh, np.zeros((mesh.node_count, 3)))
+    c = math.sqrt(MEMBRANE.E11 / (MEMBRANE.density * (1 - MEMBRANE.nu12**2 * MEMBRANE.E22 / MEMBRANE.E11)))
+    assert dt == pytest.approx(0.5e-3 / c, rel=1e-9)
