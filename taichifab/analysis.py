@@ -16,17 +16,20 @@ class Outcome(str, Enum):
     PERFORATED = "perforated"
     REBOUNDED = "rebounded"
     IN_CONTACT_AT_END = "in_contact_at_end"  # end time reached while still pushing the fabric
-    RESTING = "resting"  # end time reached in contact, not moving forward
+    RESTING = "resting"  # end time reached in contact, hardly moving
 
 
 @dataclass
 class OutcomeTracker:
     """Watches the projectile at output cadence and decides when the impact is over.
 
-    window: how long the contact force must have been zero, s.
+    window: how long the contact force must have been zero, s; moving_back: speed back along
+    -z above which a projectile still touching the springing-back fabric at the end time counts
+    as rebounded, m/s.
     """
 
     window: float = 2.0e-6
+    moving_back: float = 1.0
     last_contact_time: float = 0.0
     touched: bool = False
     decided: Outcome | None = None
@@ -58,8 +61,10 @@ class OutcomeTracker:
         if not in_contact and velocity_z > 0.0 and blocking_nodes == 0:
             self.notes.append("perforation decided at the end time, before the contact-free window closed")
             return self._decide(Outcome.PERFORATED, time, velocity_z)
+        if velocity_z < 0.0 and (not in_contact or velocity_z < -self.moving_back):
+            return self._decide(Outcome.REBOUNDED, time, velocity_z)
         if velocity_z <= 0.0:
-            return self._decide(Outcome.RESTING if in_contact else Outcome.REBOUNDED, time, velocity_z)
+            return self._decide(Outcome.RESTING, time, velocity_z)
         self.notes.append("end time reached while the projectile still moves into the fabric: "
                           "raise solver.end_time_us for a final answer")
         return self._decide(Outcome.IN_CONTACT_AT_END, time, velocity_z)

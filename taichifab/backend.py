@@ -38,7 +38,7 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None) 
     if _current is not None:
         ti.reset()
     kwargs = dict(arch=ARCHS[arch], default_fp=PRECISIONS[precision], default_ip=ti.i32,
-                  offline_cache=True, log_level=ti.WARN)
+                  offline_cache=True)
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = threads
     ti.init(**kwargs)
