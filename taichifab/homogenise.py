@@ -112,6 +112,28 @@ def matched_membrane(fabric: Fabric) -> MembraneProps:
         nu12=0.0, strength=strength, label="matched")
 
 
+def yarn_material(fabric: Fabric) -> MembraneProps:
+    """The meso yarn material as an orthotropic sheet, axis 1 along the yarn (MAT_002 values).
+
+    thickness is the nominal yarn thickness; yarn elements carry their own nodal thickness.
+    """
+    y = fabric.yarn_material
+    return MembraneProps(
+        density=y.density_kg_m3, thickness=fabric.yarn_thickness_mm * 1e-3, E11=y.E_a_GPa * 1e9,
+        E22=y.E_b_GPa * 1e9, G12=y.G_GPa * 1e9, nu12=0.0,
+        strength=None if y.strength_GPa is None else y.strength_GPa * 1e9, label="yarn")
+
+
+def weave_spec(fabric: Fabric, elements_across: int = 6, elements_per_span: int = 7,
+               section: str = "elliptical"):
+    """The plain-weave geometry of a fabric, SI units (see geometry.weave.WeaveSpec)."""
+    from .geometry.weave import WeaveSpec
+
+    return WeaveSpec(span=yarn_span(fabric), width=fabric.yarn_width_mm * 1e-3,
+                     thickness=fabric.yarn_thickness_mm * 1e-3, fibre_area=yarn_fibre_area(fabric),
+                     elements_across=elements_across, elements_per_span=elements_per_span, section=section)
+
+
 def membrane_from_values(values: MembraneMaterial, label: str) -> MembraneProps:
     return MembraneProps(
         density=values.density_kg_m3, thickness=values.thickness_mm * 1e-3,

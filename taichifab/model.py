@@ -12,7 +12,8 @@ import numpy as np
 
 from . import backend
 from .backend import ti
-from .elements.quad_reference import hourglass_stiffness, lumped_mass, node_element_incidence, quad_reference
+from .elements.quad_reference import (hourglass_stiffness, lumped_mass, node_element_incidence, quad_reference,
+                                      thickness_weighted_mass)
 from .features import Features
 from .geometry.mesh import BoundaryKind, FabricMesh
 from .geometry.projectile import RigidShape
@@ -34,7 +35,7 @@ class Model:
     Nodes (N = node_count):
       node_ref (N, 3) reference position, m; node_mass (N,) lumped mass, kg;
       node_boundary (N,) BoundaryKind; node_ply (N,) ply index (0 = impact side);
-      node_half_thickness (N,) contact offset, half the membrane thickness, m;
+      node_half_thickness (N,) contact offset, half the nodal thickness, m;
       node_prescribed_velocity (N, 3) m/s (only with prescribed nodes);
       node_elem_start (N+1,), node_elem_code (4E,) incidence for gather assembly (gather only).
     Membrane quads (E = quad_count):
@@ -68,14 +69,20 @@ class Model:
         self.fixed_time_step = float(fixed_time_step or 0.0)
 
         ref = quad_reference(mesh.node_position, mesh.quad_conn, mesh.quad_axis)
-        thickness = np.array([materials[m].thickness for m in quad_material])
         density = np.array([materials[m].density for m in quad_material])
         modulus = np.array([max(materials[m].E11, materials[m].E22) for m in quad_material])
+        if mesh.node_thickness is not None:  # variable nodal thickness (yarn shells)
+            corner_t = mesh.node_thickness[mesh.quad_conn]  # (E, 4)
+            thickness = corner_t.mean(axis=1)
+            self.node_mass_np = thickness_weighted_mass(mesh.node_count, mesh.quad_conn, density * ref.area, corner_t)
+            node_thickness = mesh.node_thickness
+        else:
+            thickness = np.array([materials[m].thickness for m in quad_material])
+            self.node_mass_np = lumped_mass(mesh.node_count, mesh.quad_conn, density * thickness * ref.area)
+            node_thickness = np.zeros(self.node_count)
+            np.maximum.at(node_thickness, mesh.quad_conn.ravel(), np.repeat(thickness, 4))
         self.quad_area_np = ref.area
         self.quad_mass_np = density * thickness * ref.area
-        self.node_mass_np = lumped_mass(self.node_count, mesh.quad_conn, self.quad_mass_np)
-        node_thickness = np.zeros(self.node_count)
-        np.maximum.at(node_thickness, mesh.quad_conn.ravel(), np.repeat(thickness, 4))
 
         n, e, m = self.node_count, self.quad_count, self.material_count
         aos = ti.Layout.AOS

@@ -26,7 +26,12 @@ class FabricMesh:
     node_prescribed_velocity: (N, 3) velocity of PRESCRIBED nodes, m/s.
     quad_conn: (E, 4) node ids, counter-clockwise in the (x, y) plane.
     quad_ply: (E,) ply index of each element.
-    quad_axis: (E, 2) unit in-plane direction of material axis 1 (warp) for each element.
+    quad_axis: (E, 2) unit in-plane direction of material axis 1 for each element (warp for a
+      membrane; the yarn's own direction for a yarn element).
+    node_thickness: (N,) nodal thickness, m, for elements with variable thickness (yarn shells);
+      None = each element's material thickness.
+    quad_yarn: (E,) yarn id of a yarn element, -1 for membrane elements (None: no yarns).
+    quad_station: (E,) element index along its yarn; quad_across: (E,) index across the width.
     """
 
     node_position: np.ndarray
@@ -36,6 +41,10 @@ class FabricMesh:
     quad_ply: np.ndarray
     quad_axis: np.ndarray
     node_prescribed_velocity: np.ndarray = field(default=None)
+    node_thickness: np.ndarray | None = None
+    quad_yarn: np.ndarray | None = None
+    quad_station: np.ndarray | None = None
+    quad_across: np.ndarray | None = None
 
     def __post_init__(self):
         self.node_position = np.asarray(self.node_position, dtype=np.float64)
