@@ -12,8 +12,7 @@ import numpy as np
 
 from . import backend
 from .backend import ti
-from .elements.quad_reference import (hourglass_stiffness, lumped_mass, node_element_incidence, quad_reference,
-                                      thickness_weighted_mass)
+from .elements.quad_reference import hourglass_stiffness, lumped_mass, node_element_incidence, quad_reference
 from .features import Features
 from .geometry.mesh import BoundaryKind, FabricMesh
 from .geometry.projectile import RigidShape
@@ -71,16 +70,17 @@ class Model:
         ref = quad_reference(mesh.node_position, mesh.quad_conn, mesh.quad_axis)
         density = np.array([materials[m].density for m in quad_material])
         modulus = np.array([max(materials[m].E11, materials[m].E22) for m in quad_material])
-        if mesh.node_thickness is not None:  # variable nodal thickness (yarn shells)
-            corner_t = mesh.node_thickness[mesh.quad_conn]  # (E, 4)
-            thickness = corner_t.mean(axis=1)
-            self.node_mass_np = thickness_weighted_mass(mesh.node_count, mesh.quad_conn, density * ref.area, corner_t)
+        if mesh.node_thickness is not None:
+            # variable nodal thickness (yarn elements): the one-point element carries the mean of
+            # its nodal thicknesses, and its mass is lumped in equal quarters like its force, so
+            # mass and stiffness stay consistent across the yarn (waves at sqrt(E / rho) in every row)
+            thickness = mesh.node_thickness[mesh.quad_conn].mean(axis=1)
             node_thickness = mesh.node_thickness
         else:
             thickness = np.array([materials[m].thickness for m in quad_material])
-            self.node_mass_np = lumped_mass(mesh.node_count, mesh.quad_conn, density * thickness * ref.area)
             node_thickness = np.zeros(self.node_count)
             np.maximum.at(node_thickness, mesh.quad_conn.ravel(), np.repeat(thickness, 4))
+        self.node_mass_np = lumped_mass(mesh.node_count, mesh.quad_conn, density * thickness * ref.area)
         self.quad_area_np = ref.area
         self.quad_mass_np = density * thickness * ref.area
 

@@ -64,39 +64,46 @@ def _default_fabric():
 # --------------------------------------------------------------------------- wave speed
 
 
-def measure_strip_wave_speed(membrane, arch: str = "cpu", precision: str = "f64", length: float = 0.06,
-                             element_size: float = 0.25e-3, v0: float = 1.0) -> float:
-    """Speed (m/s) of a longitudinal step wave in a one-element-wide strip of ``membrane``.
-
-    The x = 0 end moves at v0 along x; the arrival time of v0/2 at two stations (1/4 and 3/4 of
-    the length) gives the speed, free of the start-up transient.
-    """
+def _prescribed_model(mesh, material, arch: str, precision: str):
+    """Model, state and integrator of a mesh with prescribed-velocity nodes (no contact)."""
     from . import backend
     from .features import Features
-    from .geometry.membrane import strip
-    from .geometry.mesh import BoundaryKind
 
     backend.init(arch, precision)
     from .integrator import Integrator
     from .model import build_model
     from .state import State
 
-    mesh = strip(length, element_size)
-    x = mesh.node_position[:, 0]
-    end = np.isclose(x, 0.0)
-    mesh.node_boundary[end] = BoundaryKind.PRESCRIBED
-    mesh.node_prescribed_velocity[end] = [v0, 0.0, 0.0]
     features = Features(has_erosion=False, has_contact=False, has_friction=False, has_prescribed=True,
                         projectile_kind="none", analytic_shape=None, element_kinds=("membrane_quad",),
                         force_assembly="gather", fixed_time_step=False, precision=precision)
-    model = build_model(mesh, [membrane], features, hourglass_coefficient=0.05)
+    model = build_model(mesh, [material], features, hourglass_coefficient=0.05)
     state = State(model)
-    stations = [0.25 * length, 0.75 * length]
-    ids = [int(np.flatnonzero(np.isclose(x, s, atol=0.5 * element_size))[0]) for s in stations]
-    integ = Integrator(model, state)
+    return model, state, Integrator(model, state)
+
+
+def step_wave_speed(mesh, material, wave_speed_hint: float, arch: str = "cpu", precision: str = "f64",
+                    v0: float = 1.0) -> float:
+    """Speed (m/s) of a longitudinal step wave along x in a strip or yarn mesh.
+
+    The nodes at the smallest x move at v0 along x; the arrival time of v0/2 at 1/4 and 3/4 of
+    the length gives the speed, free of the start-up transient.
+    """
+    from .geometry.mesh import BoundaryKind
+
+    x = mesh.node_position[:, 0]
+    x0, length = x.min(), x.max() - x.min()
+    end = np.isclose(x, x0)
+    mesh.node_boundary[end] = BoundaryKind.PRESCRIBED
+    mesh.node_prescribed_velocity[end] = [v0, 0.0, 0.0]
+    model, state, integ = _prescribed_model(mesh, material, arch, precision)
+    stations = [x0 + 0.25 * length, x0 + 0.75 * length]
+    spacing = np.min(np.diff(np.unique(x)))
+    ids = [int(np.flatnonzero(np.abs(x - s) <= 0.5 * spacing + 1e-12)[0]) for s in stations]
+    stations = [x[i] for i in ids]
     arrival = [math.nan, math.nan]
     prev = [(0.0, 0.0), (0.0, 0.0)]
-    t_end = 0.95 * length / membrane.wave_speed
+    t_end = 0.95 * length / wave_speed_hint
     while float(state.time[None]) < t_end and any(math.isnan(a) for a in arrival):
         t = float(state.time[None])
         for k, i_n in enumerate(ids):
@@ -107,6 +114,70 @@ def measure_strip_wave_speed(membrane, arch: str = "cpu", precision: str = "f64"
             prev[k] = (t, v)
         integ.step()
     return (stations[1] - stations[0]) / (arrival[1] - arrival[0])
+
+
+def measure_strip_wave_speed(membrane, arch: str = "cpu", precision: str = "f64", length: float = 0.06,
+                             element_size: float = 0.25e-3) -> float:
+    """Longitudinal wave speed (m/s) in a one-element-wide strip of a membrane material."""
+    from .geometry.membrane import strip
+
+    return step_wave_speed(strip(length, element_size), membrane, membrane.wave_speed, arch, precision)
+
+
+def _yarn_spec(elements_across: int = 2):
+    from .homogenise import weave_spec
+
+    return weave_spec(_default_fabric(), elements_across=elements_across)
+
+
+def measure_yarn_wave_speed(arch: str = "cpu", precision: str = "f64", length: float = 0.03) -> float:
+    """Longitudinal wave speed (m/s) along a straight yarn of elements with variable thickness."""
+    from .geometry.weave import straight_yarn
+    from .homogenise import yarn_material
+
+    yarn = yarn_material(_default_fabric())
+    return step_wave_speed(straight_yarn(_yarn_spec(), length), yarn, yarn.wave_speed, arch, precision)
+
+
+def smith_impact(velocity: float, arch: str = "cpu", precision: str = "f64", length: float = 0.2) -> dict:
+    """Strike a straight yarn transversely at its centre at constant ``velocity`` (m/s).
+
+    Returns the measured strain behind the longitudinal front (median over the strained part
+    between the impact point and 0.7 c t) and the lab-frame kink speed (the w = 0 intercept of
+    a straight-line fit to the inclined part of the yarn, at two times). The probes are at
+    0.225 and 0.45 L / c, before the longitudinal front reaches the yarn ends.
+    """
+    from .geometry.mesh import BoundaryKind
+    from .geometry.weave import straight_yarn
+    from .homogenise import yarn_material
+
+    spec = _yarn_spec()
+    yarn = yarn_material(_default_fabric())
+    mesh = straight_yarn(spec, length)
+    x = mesh.node_position[:, 0]
+    centre = np.isclose(x, 0.0, atol=1e-12)
+    mesh.node_boundary[centre] = BoundaryKind.PRESCRIBED
+    mesh.node_prescribed_velocity[centre] = [0.0, 0.0, velocity]
+    model, state, integ = _prescribed_model(mesh, yarn, arch, precision)
+    line = np.flatnonzero(np.isclose(mesh.node_position[:, 1], 0.0, atol=1e-12) & (x >= 0.0))
+    line = line[np.argsort(x[line])]
+    kinks, strains = [], []
+    c = yarn.wave_speed
+    for t_probe in (0.225 * length / c, 0.45 * length / c):
+        while float(state.time[None]) < t_probe:
+            integ.step()
+        t = float(state.time[None])
+        pos = mesh.node_position[line] + state.node_disp.to_numpy()[line]
+        w = pos[:, 2]
+        vt = velocity * t
+        sel = (w > 0.25 * vt) & (w < 0.75 * vt)
+        a, b = np.polyfit(pos[sel, 0], w[sel], 1)
+        kinks.append((t, -b / a))
+        seg = np.linalg.norm(np.diff(pos, axis=0), axis=1) / np.diff(mesh.node_position[line, 0])
+        mid = 0.5 * (pos[1:, 0] + pos[:-1, 0])
+        strains.append(np.median(seg[(mid > 0.2 * kinks[-1][1]) & (mid < 0.7 * c * t)] - 1.0))
+    (t1, x1), (t2, x2) = kinks
+    return dict(strain=float(strains[-1]), kink_speed=(x2 - x1) / (t2 - t1))
 
 
 def case_membrane_wave_speed(arch: str) -> CaseResult:
@@ -130,7 +201,51 @@ def case_membrane_wave_speed_matched(arch: str) -> CaseResult:
 # --------------------------------------------------------------------------- mass
 
 
+def case_yarn_wave_speed(arch: str) -> CaseResult:
+    from .homogenise import yarn_material
+
+    c = yarn_material(_default_fabric()).wave_speed
+    return CaseResult("yarn_wave_speed", c, measure_yarn_wave_speed(arch), 0.02, "m/s",
+                      "straight yarn, 2 elements across, variable nodal thickness")
+
+
+def _smith_cases(velocity: float):
+    from . import smith
+    from .homogenise import yarn_material
+
+    cache: dict = {}
+
+    def run(arch):
+        if arch not in cache:
+            cache[arch] = smith_impact(velocity, arch)
+        return cache[arch]
+
+    def strain_case(arch):
+        c = yarn_material(_default_fabric()).wave_speed
+        return CaseResult(f"smith_strain_{velocity:.0f}", smith.strain(velocity, c), run(arch)["strain"], 0.05,
+                          "-", "strain behind the longitudinal front")
+
+    def kink_case(arch):
+        c = yarn_material(_default_fabric()).wave_speed
+        return CaseResult(f"smith_kink_speed_{velocity:.0f}", smith.kink_speed_lab(velocity, c),
+                          run(arch)["kink_speed"], 0.05, "m/s", "transverse wave, laboratory frame")
+
+    return strain_case, kink_case
+
+
 def case_areal_density(arch: str) -> CaseResult:
+    """Mass per area of the generated yarn-level ply vs the fabric's 180 g/m^2."""
+    from .geometry.weave import areal_density, plain_weave
+    from .homogenise import weave_spec
+
+    fabric = _default_fabric()
+    weave = plain_weave(weave_spec(fabric), 0.01)
+    measured = areal_density(weave, fabric.yarn_material.density_kg_m3) * 1e3
+    return CaseResult("areal_density", fabric.areal_density_g_m2, measured, 0.02, "g/m^2",
+                      "generated plain weave, 6 elements across, fibre-area thickness profile")
+
+
+def case_areal_density_macro(arch: str) -> CaseResult:
     """Mass per area of the built macro ply (lumped masses / meshed area) vs the fabric's."""
     from .geometry.membrane import square_ply
     from .homogenise import resolve_membrane
@@ -143,7 +258,7 @@ def case_areal_density(arch: str) -> CaseResult:
     ref = quad_reference(mesh.node_position, mesh.quad_conn, mesh.quad_axis)
     mass = lumped_mass(mesh.node_count, mesh.quad_conn, mem.density * mem.thickness * ref.area).sum()
     measured = mass / ref.area.sum() * 1e3
-    return CaseResult("areal_density", fabric.areal_density_g_m2, measured, 0.02, "g/m^2",
+    return CaseResult("areal_density_macro", fabric.areal_density_g_m2, measured, 0.02, "g/m^2",
                       "matched macro ply, mass from the yarns' denier and crimp")
 
 
@@ -173,9 +288,17 @@ def case_energy_conservation(arch: str) -> CaseResult:
 CASES: dict[str, Callable[[str], CaseResult]] = {
     "membrane_wave_speed": case_membrane_wave_speed,
     "membrane_wave_speed_matched": case_membrane_wave_speed_matched,
+    "yarn_wave_speed": case_yarn_wave_speed,
     "areal_density": case_areal_density,
+    "areal_density_macro": case_areal_density_macro,
     "energy_conservation": case_energy_conservation,
 }
+
+
+for _v in (100.0, 200.0, 300.0):
+    _strain, _kink = _smith_cases(_v)
+    CASES[f"smith_strain_{_v:.0f}"] = _strain
+    CASES[f"smith_kink_speed_{_v:.0f}"] = _kink
 
 
 def run_cases(arch: str = "cpu", only: list[str] | None = None) -> Report:

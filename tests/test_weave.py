@@ -7,9 +7,10 @@ import pytest
 
 from taichifab import homogenise
 from taichifab.config import load_config
-from taichifab.elements.quad_reference import quad_reference, thickness_weighted_mass
+from taichifab.elements.quad_reference import quad_reference
 from taichifab.geometry.mesh import BoundaryKind
-from taichifab.geometry.weave import WARP, WEFT, broken_yarns, plain_weave, section_profile, straight_yarn
+from taichifab.geometry.weave import (WARP, WEFT, areal_density, broken_yarns, plain_weave, section_profile,
+                                      straight_yarn)
 
 
 @pytest.fixture(scope="module")
@@ -22,24 +23,9 @@ def weave(fabric):
     return plain_weave(homogenise.weave_spec(fabric), 0.008)
 
 
-def _mass(mesh, density=1440.0):
-    ref = quad_reference(mesh.node_position, mesh.quad_conn, mesh.quad_axis)
-    return thickness_weighted_mass(mesh.node_count, mesh.quad_conn, density * ref.area,
-                                   mesh.node_thickness[mesh.quad_conn])
-
-
 def test_areal_density_is_the_fabrics(fabric, weave):
-    mesh = weave.mesh
-    mass = _mass(mesh)
-    s = homogenise.yarn_span(fabric)
-    areal = 0.0
-    for direction in (WARP, WEFT):
-        yarns = np.flatnonzero(weave.yarn_direction == direction)
-        nodes = np.unique(mesh.quad_conn[np.isin(mesh.quad_yarn, yarns)])
-        along = mesh.node_position[nodes, 0 if direction == WARP else 1]
-        areal += mass[nodes].sum() / ((along.max() - along.min()) * len(yarns) * s)
     # checks.md: 180 g/m^2 within 2 %, set by the section profile, not a rectangle
-    assert areal * 1e3 == pytest.approx(fabric.areal_density_g_m2, rel=0.02)
+    assert areal_density(weave, 1440.0) * 1e3 == pytest.approx(fabric.areal_density_g_m2, rel=0.02)
 
 
 def test_section_carries_the_fibre_area_and_is_thin_at_the_edges(fabric):

@@ -66,22 +66,6 @@ def lumped_mass(node_count: int, conn: np.ndarray, element_mass: np.ndarray) -> 
     return mass
 
 
-def thickness_weighted_mass(node_count: int, conn: np.ndarray, density_area: np.ndarray,
-                            corner_thickness: np.ndarray) -> np.ndarray:
-    """Lumped masses of quads whose thickness varies bilinearly between the nodes, kg.
-
-    m_a = rho int N_a t dA with t = sum_b t_b N_b; for a parallelogram int N_a N_b dA = A/36 times
-    4 (a = b), 2 (neighbours), 1 (opposite), so m_a = rho A (4 t_a + 2 t_prev + 2 t_next + t_opp) / 36.
-    Total = rho A mean(t); a yarn-edge node of zero thickness still gets mass from its neighbours.
-    density_area: (E,) rho * A per element, kg/m; corner_thickness: (E, 4), m.
-    """
-    t = corner_thickness
-    weights = (4.0 * t + 2.0 * np.roll(t, 1, axis=1) + 2.0 * np.roll(t, -1, axis=1) + np.roll(t, 2, axis=1)) / 36.0
-    mass = np.zeros(node_count)
-    np.add.at(mass, conn.ravel(), (density_area[:, None] * weights).ravel())
-    return mass
-
-
 def hourglass_stiffness(coefficient: float, modulus: np.ndarray, thickness: np.ndarray,
                         area: np.ndarray, dndx: np.ndarray) -> np.ndarray:
     """Stiffness of the hourglass spring per element, N/m: kappa E t A sum_a |dN_a/dX|^2 / 2.

@@ -185,7 +185,7 @@ def plain_weave(spec: WeaveSpec, size: float, shape: str = "square", ply: int = 
 def straight_yarn(spec: WeaveSpec, length: float, elements_along: int | None = None) -> FabricMesh:
     """One straight (uncrimped) yarn along x from -length/2 to length/2, all nodes free."""
     dl = spec.span / spec.elements_per_span
-    n_along = elements_along or max(1, int(round(length / dl)))
+    n_along = elements_along or max(2, 2 * int(round(length / dl / 2)))  # even: a node at x = 0
     flat = WeaveSpec(spec.span, spec.width, spec.thickness, spec.fibre_area, spec.elements_across,
                      spec.elements_per_span, spec.section)
     eta = (np.arange(flat.elements_across + 1) / flat.elements_across - 0.5) * flat.width
@@ -219,3 +219,23 @@ def broken_yarns(mesh: FabricMesh, quad_alive: np.ndarray) -> np.ndarray:
     n_across = int(mesh.quad_across.max()) + 1
     keys, counts = np.unique(np.stack([yarn, station], axis=1), axis=0, return_counts=True)
     return np.unique(keys[counts >= n_across, 0]).astype(np.int32)
+
+
+def areal_density(weave: Weave, density: float) -> float:
+    """Mass per area of a generated weave, kg/m^2: each direction's yarn mass over the area
+    its yarns cover (length x count x span), summed over warp and weft.
+
+    density: fibre density, kg/m^3 (the elements carry the fibre area; see module docstring).
+    """
+    mesh = weave.mesh
+    x = mesh.node_position[mesh.quad_conn]
+    area = 0.5 * np.linalg.norm(np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]), axis=1)
+    quad_mass = density * area * mesh.node_thickness[mesh.quad_conn].mean(axis=1)
+    span = np.min(np.diff(np.unique(weave.yarn_offset)))
+    total = 0.0
+    for direction in (WARP, WEFT):
+        yarns = np.flatnonzero(weave.yarn_direction == direction)
+        sel = np.isin(mesh.quad_yarn, yarns)
+        along = mesh.node_position[np.unique(mesh.quad_conn[sel]), 0 if direction == WARP else 1]
+        total += quad_mass[sel].sum() / ((along.max() - along.min()) * len(yarns) * span)
+    return float(total)
