@@ -39,6 +39,8 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None) 
         ti.reset()
     kwargs = dict(arch=ARCHS[arch], default_fp=PRECISIONS[precision], default_ip=ti.i32,
                   offline_cache=True)
+    if os.environ.get("TAICHIFAB_KERNEL_PROFILER"):  # developer aid: per-kernel timings
+        kwargs["kernel_profiler"] = True
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = threads
     ti.init(**kwargs)

@@ -17,8 +17,9 @@ class Features:
     """What a model contains and how it is integrated.
 
     has_erosion: some element material declares a strength; has_contact: a projectile is present;
+    has_self_contact: fabric-fabric contact (yarns, plies) through the single-surface contact;
     has_friction: contact friction coefficient > 0; has_prescribed: some nodes move at a
-    prescribed velocity; projectile_kind: 'analytic_rigid' or 'none'; analytic_shape: the
+    prescribed velocity; has_bending: rotation-free bending hinges between yarn elements; projectile_kind: 'analytic_rigid' or 'none'; analytic_shape: the
     :class:`AnalyticShape` of an analytic projectile (else None); element_kinds: element blocks
     present; force_assembly: 'gather' or 'scatter'; fixed_time_step: a user time step replaces the
     computed one; precision: 'f32' or 'f64'.
@@ -26,8 +27,10 @@ class Features:
 
     has_erosion: bool
     has_contact: bool
+    has_self_contact: bool
     has_friction: bool
     has_prescribed: bool
+    has_bending: bool
     projectile_kind: str
     analytic_shape: AnalyticShape | None
     element_kinds: tuple[str, ...]

@@ -15,7 +15,10 @@ from collections import Counter
 
 from .backend import ti
 from .contact.analytic import analytic_contact
+from .contact.surface import (fill_buckets, gather_candidates, hash_segments, prefix_buckets,
+                              surface_contact_forces, track_travel)
 from .elements.assembly import gather_forces
+from .elements.hinge import hinge_forces
 from .elements.membrane import membrane_forces
 from .erosion import erode_elements
 from .geometry.mesh import BoundaryKind
@@ -73,6 +76,8 @@ def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(
             state.node_disp[i_n] += v_new * dt_new
         if ti.static(scatter):
             state.node_force_int[i_n] = ti.Vector([0.0, 0.0, 0.0])
+        if ti.static(contact):
+            state.node_force_contact[i_n] = ti.Vector([0.0, 0.0, 0.0])  # contact kernels accumulate
 
 
 @ti.kernel
@@ -113,9 +118,10 @@ class Integrator:
     never runs.
     """
 
-    def __init__(self, model: Model, state: State):
+    def __init__(self, model: Model, state: State, surface=None):
         self.model = model
         self.state = state
+        self.surface = surface  # contact.surface.SurfaceContact, when the scene has self-contact
         self.features = model.features
         self.launch_counts: Counter = Counter()
         shape = model.projectile_shape
@@ -139,14 +145,31 @@ class Integrator:
             if not f.scatter:
                 gather_forces(m, s)
                 self.launch_counts["gather_forces"] += 1
-        if f.has_contact:
+            if m.hinges is not None and m.hinges.count:
+                hinge_forces(m, s, m.hinges, f.has_erosion, e)
+                self.launch_counts["hinge_forces"] += 1
+        sc = self.surface
+        if sc is not None:
+            if sc.needs_rebuild():
+                hash_segments(m, s, sc)
+                prefix_buckets(sc)
+                fill_buckets(m, s, sc)
+                gather_candidates(m, s, sc, f.has_erosion)
+                sc.builds += 1
+                self.launch_counts["contact_build"] += 1
+            surface_contact_forces(m, s, sc, sc.friction > 0.0, f.has_erosion)
+            self.launch_counts["surface_contact_forces"] += 1
+        if f.projectile_kind == "analytic_rigid":
             c = m.contact
             analytic_contact(m, s, f.analytic_shape, f.has_friction, f.has_erosion, *self._shape_args,
                              c.friction, c.penalty_scale)
             self.launch_counts["analytic_contact"] += 1
-        update_nodes(m, s, f.fixed_time_step, f.has_contact, f.has_prescribed, f.has_erosion, f.scatter, e)
+        any_contact = f.has_contact or f.has_self_contact
+        update_nodes(m, s, f.fixed_time_step, any_contact, f.has_prescribed, f.has_erosion, f.scatter, e)
         self.launch_counts["update_nodes"] += 1
-        advance_clock(m, s, f.fixed_time_step, f.has_contact,
+        if sc is not None:
+            track_travel(m, s, sc)
+        advance_clock(m, s, f.fixed_time_step, f.projectile_kind == "analytic_rigid",
                       float(getattr(m, "projectile_mass", 1.0)), m.projectile_part, e)
         self.launch_counts["advance_clock"] += 1
 
@@ -158,5 +181,6 @@ class Integrator:
         """Number of compiled instantiations of each kernel in this process."""
         kernels = dict(membrane_forces=membrane_forces, erode_elements=erode_elements,
                        gather_forces=gather_forces, analytic_contact=analytic_contact,
-                       update_nodes=update_nodes, advance_clock=advance_clock)
+                       update_nodes=update_nodes, advance_clock=advance_clock,
+                       surface_contact_forces=surface_contact_forces, gather_candidates=gather_candidates)
         return {name: len(k._primal.compiled_kernels) for name, k in kernels.items()}

@@ -45,13 +45,15 @@ class Model:
     Materials (M = material_count), plane-stress orthotropic membrane:
       mat_E11, mat_E22, mat_G12 Pa; mat_nu12 -; mat_strength Pa (0 = none); mat_wave_speed m/s;
       mat_toe_strain crimp toe, -; mat_compression_ratio stiffness fraction in compression, -.
+    Bending (meso yarns): hinges, an elements.hinge.Hinges container (None without bending).
     Projectile (analytic rigid): projectile_shape RigidShape (Python), projectile_mass kg.
     Solver constants: time_step_safety -, fixed_time_step s (0 = computed), contact params.
     """
 
     def __init__(self, mesh: FabricMesh, materials: list[MembraneProps], quad_material: np.ndarray,
                  features: Features, hourglass_coefficient: float, projectile: RigidShape | None,
-                 contact: ContactParams | None, time_step_safety: float, fixed_time_step: float | None):
+                 contact: ContactParams | None, time_step_safety: float, fixed_time_step: float | None,
+                 bending_scale: float = 1.0):
         real = backend.real
         self.features = features
         self.node_count = mesh.node_count
@@ -81,6 +83,8 @@ class Model:
             node_thickness = np.zeros(self.node_count)
             np.maximum.at(node_thickness, mesh.quad_conn.ravel(), np.repeat(thickness, 4))
         self.node_mass_np = lumped_mass(mesh.node_count, mesh.quad_conn, density * thickness * ref.area)
+        if mesh.node_contact_thickness is not None:
+            node_thickness = mesh.node_contact_thickness
         self.quad_area_np = ref.area
         self.quad_mass_np = density * thickness * ref.area
 
@@ -112,7 +116,8 @@ class Model:
         backend.load(self.node_mass, self.node_mass_np)
         backend.load(self.node_boundary, mesh.node_boundary.astype(np.int8))
         backend.load(self.node_ply, mesh.node_ply.astype(np.int32))
-        backend.load(self.node_half_thickness, 0.5 * node_thickness)
+        self.node_half_thickness_np = 0.5 * node_thickness
+        backend.load(self.node_half_thickness, self.node_half_thickness_np)
         backend.load(self.quad_conn, mesh.quad_conn.astype(np.int32))
         backend.load(self.quad_frame, ref.frame)
         backend.load(self.quad_dndx, ref.dndx)
@@ -142,6 +147,18 @@ class Model:
             backend.load(self.node_elem_code, code if code.size else np.zeros(1, np.int32))
         if projectile is not None:
             self.projectile_mass = float(projectile.mass)
+        self.hinges = None
+        if features.has_bending:
+            from .elements.hinge import Hinges
+            from .elements.hinge_reference import build_hinges
+
+            moduli = np.array([[materials[m].E11, materials[m].E22] for m in quad_material])
+            group = mesh.quad_yarn if mesh.quad_yarn is not None else mesh.quad_ply
+            t_bend = mesh.node_thickness if mesh.node_thickness is not None else node_thickness
+            self.hinge_reference = build_hinges(mesh.node_position, mesh.quad_conn, mesh.quad_axis, moduli,
+                                                t_bend, same_group=group * 1000 + mesh.quad_ply,
+                                                scale=bending_scale)
+            self.hinges = Hinges(self.hinge_reference)
         # nodes the probes follow: the node nearest the shot line in each ply
         self.impact_node = np.array([self._nearest_on_axis(k) for k in range(self.ply_count)], dtype=np.int32)
 
@@ -158,11 +175,12 @@ class Model:
 def build_model(mesh: FabricMesh, materials: list[MembraneProps], features: Features, *,
                 quad_material: np.ndarray | None = None, hourglass_coefficient: float = 0.05,
                 projectile: RigidShape | None = None, contact: ContactParams | None = None,
-                time_step_safety: float = 0.9, fixed_time_step: float | None = None) -> Model:
+                time_step_safety: float = 0.9, fixed_time_step: float | None = None,
+                bending_scale: float = 1.0) -> Model:
     """Build the static model; Taichi must already be initialised (``backend.init``)."""
     if quad_material is None:
         quad_material = np.zeros(mesh.quad_count, dtype=np.int32)
     if features.has_prescribed and not np.any(mesh.node_boundary == BoundaryKind.PRESCRIBED):
         raise ValueError("features.has_prescribed but the mesh has no prescribed nodes")
     return Model(mesh, materials, quad_material, features, hourglass_coefficient, projectile,
-                 contact, time_step_safety, fixed_time_step)
+                 contact, time_step_safety, fixed_time_step, bending_scale)

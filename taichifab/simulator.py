@@ -16,7 +16,9 @@ from .features import Features
 from .geometry.membrane import ply_stack
 from .geometry.mesh import FabricMesh
 from .geometry.projectile import RigidShape, rigid_shape
-from .homogenise import MembraneProps, resolve_membrane
+from .geometry.mesh import BoundaryKind
+from .geometry.weave import no_overlap_amplitude
+from .homogenise import MembraneProps, resolve_membrane, weave_spec, yarn_material
 
 
 @dataclass
@@ -34,40 +36,98 @@ class Setup:
 def plan(scene: Scene) -> Setup:
     """Derive mesh, materials, projectile and the feature record from a validated scene."""
     tgt = scene.target
-    if tgt.model != "macro":
-        raise ConfigError([("target.model", f"{tgt.model!r} is not available in this version; allowed: 'macro'")])
-    membrane = resolve_membrane(tgt.fabric, tgt.membrane_material)
-    if membrane.strength is not None and tgt.membrane_strength_scale != 1.0:
-        membrane = dataclasses.replace(membrane, strength=membrane.strength * tgt.membrane_strength_scale,
-                                       label=f"{membrane.label} x{tgt.membrane_strength_scale:g} strength")
     h = tgt.element_size_mm * 1e-3
     size = tgt.size_mm * 1e-3
     diameter = tgt.clamp.diameter_mm * 1e-3 if tgt.clamp.diameter_mm is not None else None
     if diameter is not None and tgt.clamp.kind == "circular" and diameter > size:
         raise ConfigError([("target.clamp.diameter_mm",
                             f"aperture ({tgt.clamp.diameter_mm} mm) larger than the ply (target.size_mm = {tgt.size_mm})")])
-    if size / h > 4000:
-        raise ConfigError([("target.element_size_mm", "more than 4000 elements along a side; raise it")])
-    mesh = ply_stack(tgt.plies, membrane.thickness, size=size, element_size=h,
-                     clamp_kind=tgt.clamp.kind, clamp_diameter=diameter)
+    if tgt.model == "macro":
+        material = resolve_membrane(tgt.fabric, tgt.membrane_material)
+        if material.strength is not None and tgt.membrane_strength_scale != 1.0:
+            material = dataclasses.replace(material, strength=material.strength * tgt.membrane_strength_scale,
+                                           label=f"{material.label} x{tgt.membrane_strength_scale:g} strength")
+        if size / h > 4000:
+            raise ConfigError([("target.element_size_mm", "more than 4000 elements along a side; raise it")])
+        mesh = ply_stack(tgt.plies, material.thickness, size=size, element_size=h,
+                         clamp_kind=tgt.clamp.kind, clamp_diameter=diameter)
+    elif tgt.model == "meso":
+        material = yarn_material(tgt.fabric)
+        m = tgt.meso
+        spec = dataclasses.replace(weave_spec(tgt.fabric, m.elements_across, m.elements_per_span, m.section),
+                                   contact_min_fraction=m.contact_min_thickness_fraction)
+        if size / spec.span * m.elements_per_span > 20000:
+            raise ConfigError([("target.size_mm", "more than 20000 elements along a yarn; lower it or "
+                                                  "target.meso.elements_per_span")])
+        mesh = woven_stack(spec, tgt.plies, size, tgt.clamp.kind, diameter)
+    else:
+        raise ConfigError([("target.model", f"{tgt.model!r} is not available in this version; "
+                                            "allowed: 'macro', 'meso'")])
     shape = rigid_shape(scene.projectile)
     features = Features(
-        has_erosion=membrane.strength is not None,
+        has_erosion=material.strength is not None,
         has_contact=True,
+        has_self_contact=tgt.model == "meso" or tgt.plies > 1,
         has_friction=scene.contact.friction > 0.0,
         has_prescribed=False,
+        has_bending=tgt.model == "meso" and tgt.meso.bending_scale > 0.0,
         projectile_kind="analytic_rigid",
         analytic_shape=shape.kind,
-        element_kinds=("membrane_quad",),
+        element_kinds=("membrane_quad",) + (("bending_hinge",) if tgt.model == "meso" else ()),
         force_assembly=scene.solver.force_assembly,
         fixed_time_step=scene.solver.time_step_us is not None,
         precision=scene.solver.precision,
     )
     off = scene.projectile.offset_mm
-    z0 = -0.5 * membrane.thickness - scene.projectile.standoff_mm * 1e-3 - shape.front_extent
+    top = float(mesh.node_position[:, 2].min())
+    half = 0.5 * float(np.max(mesh.node_contact_thickness if mesh.node_contact_thickness is not None
+                               else [material.thickness]))
+    z0 = top - half - scene.projectile.standoff_mm * 1e-3 - shape.front_extent
     start = np.array([off[0] * 1e-3, off[1] * 1e-3, z0])
     velocity = np.array([0.0, 0.0, scene.projectile.velocity_m_s])
-    return Setup(mesh, membrane, shape, features, start, velocity)
+    return Setup(mesh, material, shape, features, start, velocity)
+
+
+def woven_stack(spec, plies: int, size: float, clamp_kind: str, diameter: float | None):
+    """Yarn-level plies stacked at the weave's own thickness, with the clamp applied.
+
+    circular: the patch is a disc one span wider than the aperture, nodes outside fixed;
+    four_edges / two_edges: the yarn ends on the square's edges (all / the warp's) are fixed.
+    Plies are spaced by the weave's own thickness, so stacked plies start just touching.
+    """
+    from .geometry.mesh import concatenate
+    from .geometry.weave import WARP, plain_weave
+
+    meshes = []
+    spacing = 2.0 * no_overlap_amplitude(spec) + spec.thickness
+    for k in range(plies):
+        if clamp_kind == "circular":
+            w = plain_weave(spec, diameter + 2.0 * spec.span, shape="circle", ply=k, z0=k * spacing,
+                            clamp_radius=0.5 * diameter)
+        else:
+            w = plain_weave(spec, size, ply=k, z0=k * spacing)
+            mesh = w.mesh
+            if clamp_kind != "free":
+                ends = _yarn_end_nodes(mesh, w.yarn_direction, only=WARP if clamp_kind == "two_edges" else None)
+                mesh.node_boundary[ends] = BoundaryKind.FIXED
+        meshes.append(w.mesh)
+    return concatenate(meshes)
+
+
+def _yarn_end_nodes(mesh, yarn_direction, only=None) -> np.ndarray:
+    """Nodes of the first and last station of every yarn (of one direction if ``only``)."""
+    ends = []
+    for yarn in range(len(yarn_direction)):
+        if only is not None and yarn_direction[yarn] != only:
+            continue
+        sel = mesh.quad_yarn == yarn
+        stations = mesh.quad_station[sel]
+        conn = mesh.quad_conn[sel]
+        first = conn[stations == stations.min()]
+        last = conn[stations == stations.max()]
+        ends.append(first[:, [0, 3]].ravel())
+        ends.append(last[:, [1, 2]].ravel())
+    return np.unique(np.concatenate(ends)) if ends else np.zeros(0, dtype=np.int64)
 
 
 @dataclass
@@ -104,21 +164,30 @@ def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
         hourglass_coefficient=scene.solver.hourglass_coefficient, projectile=setup.projectile,
         contact=ContactParams(scene.contact.friction, scene.contact.penalty_scale),
         time_step_safety=scene.solver.time_step_safety,
-        fixed_time_step=None if scene.solver.time_step_us is None else scene.solver.time_step_us * 1e-6)
+        fixed_time_step=None if scene.solver.time_step_us is None else scene.solver.time_step_us * 1e-6,
+        bending_scale=scene.target.meso.bending_scale)
     state = State(model)
     state.set_projectile(setup.projectile_start, setup.projectile_velocity)
-    runner = Runner(model, state, setup, scene, arch)
+    surface = None
+    if setup.features.has_self_contact:
+        from .contact.surface import SurfaceContact, contact_groups
+
+        c = scene.contact
+        surface = SurfaceContact(model, contact_groups(setup.mesh), c.candidates_per_node, c.penalty_scale,
+                                 c.friction, None if c.search_margin_mm is None else c.search_margin_mm * 1e-3)
+    runner = Runner(model, state, setup, scene, arch, surface)
     return runner.run(loaded, progress=progress)
 
 
 class Runner:
     """The host-side run loop: steps in batches between outputs, records, decides, stops."""
 
-    def __init__(self, model, state, setup: Setup, scene: Scene, arch: str):
+    def __init__(self, model, state, setup: Setup, scene: Scene, arch: str, surface=None):
         from .integrator import Integrator
 
         self.model, self.state, self.setup, self.scene, self.arch = model, state, setup, scene, arch
-        self.integrator = Integrator(model, state)
+        self.surface = surface
+        self.integrator = Integrator(model, state, surface)
         self.tracker = OutcomeTracker()
         self.rows: list[dict] = []
         self.initial_energy = 0.5 * setup.projectile.mass * float(np.dot(setup.projectile_velocity,
@@ -189,6 +258,10 @@ class Runner:
         e0 = self.initial_energy
         row["balance_error"] = (total - e0 - row["external_J"]) / e0 if e0 > 0 else 0.0
         self.rows.append(row)
+        if self.surface is not None and int(self.surface.overflow[None]):
+            raise SimulationError(
+                f"contact candidate list overflow at t = {t * 1e6:.3f} us: raise contact.candidates_per_node "
+                f"(now {self.surface.capacity})")
         if not np.isfinite(total) or not np.all(np.isfinite(pos)):
             raise SimulationError(
                 f"NaN/inf in the solution at t = {t * 1e6:.3f} us; lower solver.time_step_safety "

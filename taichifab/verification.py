@@ -74,7 +74,7 @@ def _prescribed_model(mesh, material, arch: str, precision: str):
     from .model import build_model
     from .state import State
 
-    features = Features(has_erosion=False, has_contact=False, has_friction=False, has_prescribed=True,
+    features = Features(has_erosion=False, has_contact=False, has_self_contact=False, has_friction=False, has_prescribed=True, has_bending=False,
                         projectile_kind="none", analytic_shape=None, element_kinds=("membrane_quad",),
                         force_assembly="gather", fixed_time_step=False, precision=precision)
     model = build_model(mesh, [material], features, hourglass_coefficient=0.05)

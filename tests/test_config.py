@@ -86,7 +86,7 @@ def test_validate_cli_exit_status(tmp_path, capsys):
     good.write_text(load_config().canonical_yaml)
     assert main(["validate", str(good)]) == 0
     # a valid schema value the solver cannot run yet is still a named config error
-    assert main(["validate", str(good), "--set", "target.model=meso"]) == 2
+    assert main(["validate", str(good), "--set", "target.model=multiscale"]) == 2
     assert "target.model" in capsys.readouterr().err
 
 

@@ -12,7 +12,7 @@ from taichifab.homogenise import MembraneProps
 
 MEMBRANE = MembraneProps(density=800.0, thickness=0.23e-3, E11=20e9, E22=10e9, G12=1e9, nu12=0.2,
                          strength=None, label="test")
-FEATURES = Features(has_erosion=False, has_contact=False, has_friction=False, has_prescribed=False,
+FEATURES = Features(has_erosion=False, has_contact=False, has_self_contact=False, has_friction=False, has_prescribed=False, has_bending=False,
                     projectile_kind="none", analytic_shape=None, element_kinds=("membrane_quad",),
                     force_assembly="gather", fixed_time_step=False, precision="f64")
 

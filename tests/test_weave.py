@@ -31,7 +31,7 @@ def test_areal_density_is_the_fabrics(fabric, weave):
 def test_section_carries_the_fibre_area_and_is_thin_at_the_edges(fabric):
     spec = homogenise.weave_spec(fabric)
     yarn = straight_yarn(spec, 0.002)
-    t = yarn.node_thickness[: spec.elements_across + 1]
+    t = yarn.node_thickness[: spec.elements_across + 1]  # mass/stiffness thickness
     eta = (np.arange(spec.elements_across + 1) / spec.elements_across - 0.5) * spec.width
     assert np.sum(0.5 * (t[1:] + t[:-1]) * np.diff(eta)) == pytest.approx(spec.fibre_area, rel=1e-12)
     assert t[0] == 0.0 and t[-1] == 0.0 and t[spec.elements_across // 2] == t.max()
@@ -60,7 +60,7 @@ def test_crimp_alternates_and_crossing_yarns_just_touch(fabric, weave):
         y_c, z_c = mesh.node_position[centre[order], 1], mesh.node_position[centre[order], 2]
         over = warp_nodes[np.abs(mesh.node_position[warp_nodes, 0] - x0) <= spec.width / 2]
         xw, yw, zw = mesh.node_position[over].T
-        t_weft = section_profile(xw - x0, spec.width, spec.thickness, spec.section)
+        t_weft = spec.contact_profile(xw - x0)
         gap = np.abs(zw - np.interp(yw, y_c, z_c)) - 0.5 * (weave.contact_thickness[over] + t_weft)
         worst = min(worst, gap.min())
     assert worst >= -1e-9 * spec.thickness

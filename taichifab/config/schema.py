@@ -94,6 +94,21 @@ class Clamp(Strict):
         return self
 
 
+class MesoFidelity(Strict):
+    """How finely a yarn-level (meso) ply is meshed: the cost-versus-accuracy knob."""
+
+    elements_across: int = Field(default=6, ge=1, le=16, description="shell elements across a yarn's width")
+    elements_per_span: int = Field(
+        default=7, ge=2, le=32, description="elements along a yarn per yarn pitch (7: about 0.107 mm for S706)")
+    section: Literal["elliptical", "lenticular"] = Field(default="elliptical", description="yarn cross-section shape")
+    bending_scale: float = Field(
+        default=1.0, ge=0, le=10,
+        description="multiplies the yarn bending stiffness E t^3 / 12 of the rotation-free shell; 0 = no bending, -")
+    contact_min_thickness_fraction: float = Field(
+        default=0.3, ge=0.05, le=1.0,
+        description="smallest contact thickness at the yarn edges, as a fraction of the yarn thickness, -")
+
+
 class Target(Strict):
     """The fabric target: a stack of plies."""
 
@@ -113,6 +128,7 @@ class Target(Strict):
         description="multiplies the membrane strength: the macro model's calibration knob (its failure "
                     "at single elements under the projectile is mesh-sensitive), -")
     clamp: Clamp
+    meso: MesoFidelity = Field(default_factory=MesoFidelity, description="yarn-level mesh (target.model: meso)")
 
 
 # --------------------------------------------------------------------------- projectile
@@ -160,6 +176,13 @@ class Contact(Strict):
     penalty_scale: float = Field(
         default=0.1, gt=0, le=0.5,
         description="penalty stiffness k = scale * m / dt^2 (LS-DYNA soft-constraint style), dimensionless")
+    candidates_per_node: int = Field(
+        default=24, ge=4, le=256,
+        description="capacity of each node's candidate-segment list in the single-surface contact")
+    search_margin_mm: Optional[float] = Field(
+        default=None, gt=0, le=10,
+        description="broad-phase margin, mm; lists are rebuilt when a node moved half of it; "
+                    "null = twice the largest contact half thickness")
 
 
 class Solver(Strict):

@@ -103,4 +103,5 @@ def analytic_contact(model: ti.template(), state: ti.template(), shape: ti.templ
                     state.contact_nodes[None] += 1
                 elif ti.static(friction):
                     state.node_friction[i_n] = ti.Vector([0.0, 0.0, 0.0])
-        state.node_force_contact[i_n] = ti.cast(fc, state.node_force_contact.dtype)
+        if fc.norm_sqr() > 0.0:
+            state.node_force_contact[i_n] += ti.cast(fc, state.node_force_contact.dtype)

@@ -30,6 +30,8 @@ class FabricMesh:
       membrane; the yarn's own direction for a yarn element).
     node_thickness: (N,) nodal thickness, m, for elements with variable thickness (yarn shells);
       None = each element's material thickness.
+    node_contact_thickness: (N,) thickness the contact sees, m (None: node_thickness or the
+      material thickness).
     quad_yarn: (E,) yarn id of a yarn element, -1 for membrane elements (None: no yarns).
     quad_station: (E,) element index along its yarn; quad_across: (E,) index across the width.
     """
@@ -42,6 +44,7 @@ class FabricMesh:
     quad_axis: np.ndarray
     node_prescribed_velocity: np.ndarray = field(default=None)
     node_thickness: np.ndarray | None = None
+    node_contact_thickness: np.ndarray | None = None
     quad_yarn: np.ndarray | None = None
     quad_station: np.ndarray | None = None
     quad_across: np.ndarray | None = None
@@ -75,6 +78,15 @@ class FabricMesh:
 def concatenate(meshes: list[FabricMesh]) -> FabricMesh:
     """Join meshes of separate plies (no shared nodes) into one."""
     offsets = np.cumsum([0] + [m.node_count for m in meshes])
+
+    def optional(name):
+        parts = [getattr(m, name) for m in meshes]
+        if all(p is None for p in parts):
+            return None
+        if any(p is None for p in parts):
+            raise ValueError(f"cannot join meshes where only some have {name}")
+        return np.concatenate(parts)
+
     return FabricMesh(
         node_position=np.concatenate([m.node_position for m in meshes]),
         node_ply=np.concatenate([m.node_ply for m in meshes]),
@@ -83,4 +95,9 @@ def concatenate(meshes: list[FabricMesh]) -> FabricMesh:
         quad_conn=np.concatenate([m.quad_conn + o for m, o in zip(meshes, offsets)]),
         quad_ply=np.concatenate([m.quad_ply for m in meshes]),
         quad_axis=np.concatenate([m.quad_axis for m in meshes]),
+        node_thickness=optional("node_thickness"),
+        node_contact_thickness=optional("node_contact_thickness"),
+        quad_yarn=optional("quad_yarn"),
+        quad_station=optional("quad_station"),
+        quad_across=optional("quad_across"),
     )

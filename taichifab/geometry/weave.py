@@ -7,7 +7,8 @@ sits on a weft trough at every crossover (DESIGN.md section 2). Each yarn is a s
 (elliptical by default, or lenticular), zero at the yarn edges.
 
 Two thicknesses per node, for two jobs:
-  * contact thickness (``contact_thickness``): the geometric section, what the yarns touch with;
+  * contact thickness (``contact_thickness``): the geometric section, what the yarns touch with
+    (kept above a minimum at the yarn edges);
   * mass/stiffness thickness (``node_thickness``): the same profile scaled so the section the
     elements carry equals the yarns' fibre area (denier / fibre density). A rectangle, or the
     unscaled ellipse, would carry +32 % or +5 % mass (shared/reference/checks.md).
@@ -37,7 +38,8 @@ class WeaveSpec:
 
     span: yarn pitch, m; width, thickness: yarn section, m; fibre_area: section carried by the
     elements, m^2; elements_across: quads across a yarn; elements_per_span: quads along one span;
-    section: 'elliptical' or 'lenticular'.
+    section: 'elliptical' or 'lenticular'; contact_min_fraction: smallest contact thickness as
+    a fraction of the yarn thickness, -.
     """
 
     span: float
@@ -47,6 +49,14 @@ class WeaveSpec:
     elements_across: int = 6
     elements_per_span: int = 7
     section: str = "elliptical"
+    contact_min_fraction: float = 0.3
+
+    def contact_profile(self, eta: np.ndarray) -> np.ndarray:
+        """Contact thickness (m) across the width: the section, but never below
+        contact_min_fraction of the yarn thickness, so yarn edges (zero section) still keep
+        neighbouring yarns apart."""
+        t = section_profile(eta, self.width, self.thickness, self.section)
+        return np.maximum(t, self.contact_min_fraction * self.thickness)
 
 
 @dataclass
@@ -54,10 +64,10 @@ class Weave:
     """A generated weave: the mesh plus the yarn bookkeeping.
 
     mesh: FabricMesh with node_thickness (mass/stiffness), quad_yarn, quad_station, quad_across;
-    contact_thickness: (N,) geometric thickness, m; yarn_direction: (Y,) WARP or WEFT;
+    contact_thickness: (N,) contact thickness, m (also mesh.node_contact_thickness); yarn_direction: (Y,) WARP or WEFT;
     yarn_offset: (Y,) in-plane position of each yarn centreline (y for warp, x for weft), m;
-    crimp_amplitude: centreline amplitude used, m; thickness_scale: node_thickness /
-    contact_thickness (fibre area over the discrete section area).
+    crimp_amplitude: centreline amplitude used, m; thickness_scale: node_thickness over the
+    geometric section (fibre area over the discrete section area).
     """
 
     mesh: FabricMesh
@@ -95,7 +105,7 @@ def no_overlap_amplitude(spec: WeaveSpec, samples: int = 401) -> float:
     a (pi l / s)^2 / 8 for element length l, which is taken off the left side.
     """
     d = np.linspace(0.0, spec.width / 2.0, samples)
-    t = section_profile(d, spec.width, spec.thickness, spec.section)
+    t = spec.contact_profile(d)
     c = np.cos(math.pi * d / spec.span)
     sag = (math.pi / spec.elements_per_span) ** 2 / 8.0  # per unit amplitude, l = s / elements_per_span
     need = 0.5 * (t[:, None] + t[None, :]) / (c[:, None] + c[None, :] - 2.0 * sag)
@@ -116,12 +126,13 @@ def plain_weave(spec: WeaveSpec, size: float, shape: str = "square", ply: int = 
     offsets = s * np.arange(-n_half, n_half + 1)
     amp = no_overlap_amplitude(spec)
     eta = (np.arange(spec.elements_across + 1) / spec.elements_across - 0.5) * w
-    t_contact = section_profile(eta, w, spec.thickness, spec.section)
-    section_area = np.sum(0.5 * (t_contact[1:] + t_contact[:-1]) * np.diff(eta))
+    t_section = section_profile(eta, w, spec.thickness, spec.section)
+    t_contact = spec.contact_profile(eta)
+    section_area = np.sum(0.5 * (t_section[1:] + t_section[:-1]) * np.diff(eta))
     scale = spec.fibre_area / section_area
     dl = s / spec.elements_per_span
 
-    positions, thick_c, conn, yarn_of_quad, station, across, axes = [], [], [], [], [], [], []
+    positions, thick_c, thick_m, conn, yarn_of_quad, station, across, axes = [], [], [], [], [], [], [], []
     yarn_dir, yarn_off = [], []
     n_nodes = 0
     for direction in (WARP, WEFT):
@@ -152,6 +163,7 @@ def plain_weave(spec: WeaveSpec, size: float, shape: str = "square", ply: int = 
             yarn_id = len(yarn_dir)
             positions.append(pts)
             thick_c.append(np.tile(t_contact, n_along + 1))
+            thick_m.append(np.tile(t_section, n_along + 1))
             conn.append(quads + n_nodes)
             yarn_of_quad.append(np.full(len(quads), yarn_id))
             station.append(ia.ravel())
@@ -174,7 +186,8 @@ def plain_weave(spec: WeaveSpec, size: float, shape: str = "square", ply: int = 
         quad_conn=quads,
         quad_ply=np.full(len(quads), ply, dtype=np.int32),
         quad_axis=np.concatenate(axes),
-        node_thickness=contact * scale,
+        node_thickness=np.concatenate(thick_m) * scale,
+        node_contact_thickness=contact,
         quad_yarn=np.concatenate(yarn_of_quad).astype(np.int32),
         quad_station=np.concatenate(station).astype(np.int32),
         quad_across=np.concatenate(across).astype(np.int32),

@@ -1,0 +1,336 @@
+"""Eroding single-surface contact over all fabric elements: spatial hash, candidates, penalty.
+
+Every live free node is checked against the live quad segments of other contact groups (a yarn
+is a group; a macro membrane ply is a group), so yarn-yarn and ply-ply contact come from one
+mechanism. Segments of eroded elements drop out at once (the alive flag is read every step).
+
+Broad phase (LS-DYNA style bucket sort): segment centroids are hashed into cells of size
+>= (segment reach + search radius); each node gathers the segments of the 27 cells around it
+whose centroid is close enough, into a fixed-capacity candidate list (overflow is flagged and
+stops the run with the knob to raise). The lists are rebuilt when any node has moved more than
+half the search margin since the last build, so no contact can be missed between builds.
+
+Narrow phase: closest point of the node on the segment (two triangles), overlap
+delta = h_node + h_segment(p) - |x - p| with the contact half thicknesses; force k delta along
+(x - p)/|x - p|, k = s m_eff / dt^2 with m_eff the reduced mass of node and segment point
+(soft-constraint stiffness that never lowers the time step). The segment nodes take the
+opposite force by the closest point's weights. Per node only the deepest segment of each of
+two contact groups acts, so a node over a shared edge is not pushed twice.
+Friction: Coulomb, mu * normal force against the relative tangential velocity, capped so that
+one step's friction impulse cannot reverse the sliding (stick).
+"""
+
+
+import math
+
+import numpy as np
+
+from ..backend import ti
+from ..geometry.mesh import BoundaryKind
+
+HASH_PRIMES = (73856093, 19349663, 83492791)
+
+
+@ti.data_oriented
+class SurfaceContact:
+    """Buffers of the single-surface contact (their own container; the model stays static).
+
+    quad_group (E,) contact group of each segment; node_group (N,) of each node;
+    cell_size m; search_radius m (largest pair distance considered, margin included);
+    margin m; capacity candidates per node;
+    bucket_count/bucket_start/bucket_fill (H,), bucket_items (E,) the hash table;
+    candidates (N, capacity) segment ids, candidate_count (N,);
+    node_ref_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
+    motion since the build, m; overflow (scalar) 1 when a candidate list was full;
+    max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset.
+    """
+
+    def __init__(self, model, quad_group: np.ndarray, capacity: int, penalty_scale: float, friction: float,
+                 margin: float | None = None):
+        from .. import backend
+
+        mesh = model.mesh
+        e, n = model.quad_count, model.node_count
+        x = mesh.node_position[mesh.quad_conn]
+        reach = float(np.max(np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2)))
+        h_max = float(np.max(model.node_half_thickness_np))
+        self.margin = float(margin if margin is not None else max(2.0 * h_max, 0.25 * reach))
+        self.search_radius = 2.0 * h_max + self.margin
+        self.cell_size = reach + self.search_radius
+        self.capacity = int(capacity)
+        self.penalty_scale = float(penalty_scale)
+        self.friction = float(friction)
+        self.table_size = 1 << max(10, int(math.ceil(math.log2(2 * max(e, 1)))))
+        node_group = np.full(n, -(10**6), dtype=np.int32)
+        node_group[mesh.quad_conn.ravel()] = np.repeat(quad_group, 4)
+        self.quad_group = ti.field(ti.i32, shape=e)
+        self.node_group = ti.field(ti.i32, shape=n)
+        backend.load(self.quad_group, quad_group)
+        backend.load(self.node_group, node_group)
+        self.bucket_count = ti.field(ti.i32, shape=self.table_size)
+        self.bucket_start = ti.field(ti.i32, shape=self.table_size + 1)
+        self.bucket_fill = ti.field(ti.i32, shape=self.table_size)
+        self.bucket_items = ti.field(ti.i32, shape=max(e, 1))
+        self.quad_bucket = ti.field(ti.i32, shape=max(e, 1))
+        self.candidates = ti.field(ti.i32, shape=(n, self.capacity))
+        self.candidate_count = ti.field(ti.i32, shape=n)
+        self.disp_at_build = ti.Vector.field(3, backend.real, shape=n)
+        self.travel = ti.field(backend.real, shape=())
+        self.overflow = ti.field(ti.i32, shape=())
+        self.max_overlap_ratio = ti.field(ti.f64, shape=())
+        self.builds = 0
+
+    def needs_rebuild(self) -> bool:
+        return self.builds == 0 or float(self.travel[None]) > 0.5 * self.margin
+
+
+@ti.func
+def _cell(x, cell_size):
+    return ti.Vector([ti.floor(x[0] / cell_size, ti.i32), ti.floor(x[1] / cell_size, ti.i32),
+                      ti.floor(x[2] / cell_size, ti.i32)])
+
+
+@ti.func
+def _hash(c, table_size):
+    h = (c[0] * HASH_PRIMES[0]) ^ (c[1] * HASH_PRIMES[1]) ^ (c[2] * HASH_PRIMES[2])
+    return h & (table_size - 1)
+
+
+@ti.func
+def _position(model, state, i_n):
+    return model.node_ref[i_n] + state.node_disp[i_n]
+
+
+@ti.kernel
+def hash_segments(model: ti.template(), state: ti.template(), sc: ti.template()):
+    """Count live segments per hash bucket."""
+    for b in range(sc.table_size):
+        sc.bucket_count[b] = 0
+        sc.bucket_fill[b] = 0
+    for i_e in range(model.quad_count):
+        if state.quad_alive[i_e]:
+            conn = model.quad_conn[i_e]
+            centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
+                             + _position(model, state, conn[2]) + _position(model, state, conn[3]))
+            b = _hash(_cell(centre, sc.cell_size), sc.table_size)
+            sc.quad_bucket[i_e] = b
+            ti.atomic_add(sc.bucket_count[b], 1)
+
+
+@ti.kernel
+def prefix_buckets(sc: ti.template()):
+    """Exclusive prefix sum of the bucket counts (serial: cheap next to the queries)."""
+    ti.loop_config(serialize=True)
+    for b in range(sc.table_size):
+        if b == 0:
+            sc.bucket_start[0] = 0
+        sc.bucket_start[b + 1] = sc.bucket_start[b] + sc.bucket_count[b]
+
+
+@ti.kernel
+def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template()):
+    for i_e in range(model.quad_count):
+        if state.quad_alive[i_e]:
+            b = sc.quad_bucket[i_e]
+            slot = ti.atomic_add(sc.bucket_fill[b], 1)
+            sc.bucket_items[sc.bucket_start[b] + slot] = i_e
+
+
+@ti.kernel
+def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.template(), erosion: ti.template()):
+    """Candidate segments of every live free node; remember the displacement at the build."""
+    reach = sc.cell_size  # centroid distance bound: segment reach + search radius
+    for i_n in range(model.node_count):
+        count = 0
+        sc.disp_at_build[i_n] = state.node_disp[i_n]
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED
+        if ti.static(erosion):
+            live = live and state.node_alive[i_n] != 0
+        if live:
+            x = _position(model, state, i_n)
+            c0 = _cell(x, sc.cell_size)
+            group = sc.node_group[i_n]
+            for di, dj, dk in ti.static(ti.ndrange((-1, 2), (-1, 2), (-1, 2))):
+                b = _hash(c0 + ti.Vector([di, dj, dk]), sc.table_size)
+                for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
+                    i_e = sc.bucket_items[k]
+                    if sc.quad_group[i_e] != group:
+                        conn = model.quad_conn[i_e]
+                        centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
+                                         + _position(model, state, conn[2]) + _position(model, state, conn[3]))
+                        if (centre - x).norm_sqr() < reach * reach:
+                            seen = 0
+                            for j in range(count):  # hash collisions can list a bucket twice
+                                if sc.candidates[i_n, j] == i_e:
+                                    seen = 1
+                            if seen == 0:
+                                if count < sc.capacity:
+                                    sc.candidates[i_n, count] = i_e
+                                    count += 1
+                                else:
+                                    sc.overflow[None] = 1
+        sc.candidate_count[i_n] = count
+    sc.travel[None] = 0.0
+
+
+@ti.func
+def closest_on_triangle(p, a, b, c):
+    """Closest point to p on triangle abc as barycentric weights (wa, wb, wc) (Ericson 5.1.5)."""
+    ab = b - a
+    ac = c - a
+    ap = p - a
+    d1 = ab.dot(ap)
+    d2 = ac.dot(ap)
+    w = ti.Vector([1.0, 0.0, 0.0])
+    done = False
+    if d1 <= 0.0 and d2 <= 0.0:
+        done = True
+    bp = p - b
+    d3 = ab.dot(bp)
+    d4 = ac.dot(bp)
+    if not done and d3 >= 0.0 and d4 <= d3:
+        w = ti.Vector([0.0, 1.0, 0.0])
+        done = True
+    vc = d1 * d4 - d3 * d2
+    if not done and vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        v = d1 / (d1 - d3)
+        w = ti.Vector([1.0 - v, v, 0.0])
+        done = True
+    cp = p - c
+    d5 = ab.dot(cp)
+    d6 = ac.dot(cp)
+    if not done and d6 >= 0.0 and d5 <= d6:
+        w = ti.Vector([0.0, 0.0, 1.0])
+        done = True
+    vb = d5 * d2 - d1 * d6
+    if not done and vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        v = d2 / (d2 - d6)
+        w = ti.Vector([1.0 - v, 0.0, v])
+        done = True
+    va = d3 * d6 - d5 * d4
+    if not done and va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        v = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        w = ti.Vector([0.0, 1.0 - v, v])
+        done = True
+    if not done:
+        denom = 1.0 / (va + vb + vc)
+        v = vb * denom
+        u = vc * denom
+        w = ti.Vector([1.0 - v - u, v, u])
+    return w
+
+
+@ti.func
+def closest_on_quad(p, x0, x1, x2, x3):
+    """Closest point on a quad split along 0-2: (weights over the 4 corners, point)."""
+    w1 = closest_on_triangle(p, x0, x1, x2)
+    q1 = w1[0] * x0 + w1[1] * x1 + w1[2] * x2
+    w2 = closest_on_triangle(p, x0, x2, x3)
+    q2 = w2[0] * x0 + w2[1] * x2 + w2[2] * x3
+    w = ti.Vector([w1[0], w1[1], w1[2], 0.0])
+    q = q1
+    if (p - q2).norm_sqr() < (p - q1).norm_sqr():
+        w = ti.Vector([w2[0], 0.0, w2[1], w2[2]])
+        q = q2
+    return w, q
+
+
+@ti.kernel
+def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.template(),
+                           friction: ti.template(), erosion: ti.template()):
+    """Penalty and friction forces of every node against its deepest candidate segments."""
+    dt = state.dt_prev[None]
+    if dt <= 0.0:
+        dt = state.dt_stable[None] * model.time_step_safety
+    for i_n in range(model.node_count):
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED
+        if ti.static(erosion):
+            live = live and state.node_alive[i_n] != 0
+        if live and sc.candidate_count[i_n] > 0:
+            x = _position(model, state, i_n)
+            h_n = model.node_half_thickness[i_n]
+            # the deepest segment of up to two contact groups
+            best_e = ti.Vector([-1, -1])
+            best_d = ti.Vector([0.0, 0.0])
+            best_g = ti.Vector([-(10**6), -(10**6)])
+            for j in range(sc.candidate_count[i_n]):
+                i_e = sc.candidates[i_n, j]
+                if state.quad_alive[i_e]:
+                    conn = model.quad_conn[i_e]
+                    w, q = closest_on_quad(x, _position(model, state, conn[0]), _position(model, state, conn[1]),
+                                           _position(model, state, conn[2]), _position(model, state, conn[3]))
+                    h_s = 0.0
+                    for a in ti.static(range(4)):
+                        h_s += w[a] * model.node_half_thickness[conn[a]]
+                    depth = h_n + h_s - (x - q).norm()
+                    if depth > 0.0:
+                        g = sc.quad_group[i_e]
+                        if g == best_g[0]:
+                            if depth > best_d[0]:
+                                best_e[0] = i_e
+                                best_d[0] = depth
+                        elif g == best_g[1]:
+                            if depth > best_d[1]:
+                                best_e[1] = i_e
+                                best_d[1] = depth
+                        else:
+                            slot = 0 if best_d[0] <= best_d[1] else 1
+                            if depth > best_d[slot]:
+                                best_e[slot] = i_e
+                                best_d[slot] = depth
+                                best_g[slot] = g
+            for s in ti.static(range(2)):
+                i_e = best_e[s]
+                if i_e >= 0:
+                    conn = model.quad_conn[i_e]
+                    x0 = _position(model, state, conn[0])
+                    x1 = _position(model, state, conn[1])
+                    x2 = _position(model, state, conn[2])
+                    x3 = _position(model, state, conn[3])
+                    w, q = closest_on_quad(x, x0, x1, x2, x3)
+                    h_s = 0.0
+                    m_s = 0.0
+                    v_s = ti.Vector([0.0, 0.0, 0.0])
+                    for a in ti.static(range(4)):
+                        h_s += w[a] * model.node_half_thickness[conn[a]]
+                        m_s += w[a] * model.node_mass[conn[a]]
+                        v_s += w[a] * state.node_vel[conn[a]]
+                    d = (x - q).norm()
+                    nrm = (x2 - x0).cross(x3 - x1).normalized()  # node on the mid-surface: face normal
+                    if d > 1e-9 * h_n:
+                        nrm = (x - q) / d
+                    depth = h_n + h_s - d
+                    m_n = model.node_mass[i_n]
+                    m_eff = m_n * m_s / (m_n + m_s)
+                    k = sc.penalty_scale * m_eff / (dt * dt)
+                    fn = k * depth
+                    f = fn * nrm
+                    if ti.static(friction):
+                        v_rel = state.node_vel[i_n] - v_s
+                        v_t = v_rel - v_rel.dot(nrm) * nrm
+                        speed = v_t.norm()
+                        if speed > 0.0:
+                            ft = ti.min(sc.friction * fn, m_eff * speed / dt)
+                            f -= ft * v_t / speed
+                            state.friction_work[None] += ti.f64(ft * speed * dt)
+                    state.node_force_contact[i_n] += f
+                    for a in ti.static(range(4)):
+                        state.node_force_contact[conn[a]] += -w[a] * f
+                    ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
+                    state.contact_nodes[None] += 1
+
+
+@ti.kernel
+def track_travel(model: ti.template(), state: ti.template(), sc: ti.template()):
+    """Largest node motion since the last candidate build, m."""
+    for i_n in range(model.node_count):
+        ti.atomic_max(sc.travel[None], (state.node_disp[i_n] - sc.disp_at_build[i_n]).norm())
+
+
+def contact_groups(mesh) -> np.ndarray:
+    """Contact group of each quad: one per yarn (ply * 100000 + yarn id), one per membrane ply."""
+    groups = -(mesh.quad_ply.astype(np.int64) + 1)
+    if mesh.quad_yarn is not None:
+        yarn = mesh.quad_yarn >= 0
+        groups[yarn] = mesh.quad_ply[yarn].astype(np.int64) * 100000 + mesh.quad_yarn[yarn]
+    return groups.astype(np.int32)

@@ -1,0 +1,116 @@
+"""Rotation-free bending: hinge forces between neighbouring quads (see hinge_reference.py).
+
+W = k (1 - cos(theta - theta0)) = k (1 - c cos theta0 - s sin theta0) with c = n1 . n2 and
+s = (n1 x n2) . e_hat; the forces are the exact gradient (through each quad's diagonal normal
+N = (x2 - x0) x (x3 - x1) and the edge direction), so bending is conservative and frame invariant.
+Forces are added atomically to node_force_int after the membrane assembly.
+"""
+
+from ..backend import ti
+
+
+@ti.func
+def _normal_gradient(g_n, big_n):
+    """Gradient with respect to N = |N| n of f(n), from g_n = df/dn."""
+    length = big_n.norm()
+    n = big_n / length
+    return (g_n - n.dot(g_n) * n) / length
+
+
+@ti.func
+def _scatter_quad(model, state, conn, g_big_n, d1, d2):
+    """Add the forces -df/dx to the 4 nodes of a quad, given g_big_n = -df/dN for its normal
+    N = d1 x d2, d1 = x2 - x0, d2 = x3 - x1."""
+    # with g = -df/dN: force on x2 = d2 x g (x0: minus that), on x3 = g x d1 (x1: minus that)
+    g2 = d2.cross(g_big_n)
+    g3 = g_big_n.cross(d1)
+    state.node_force_int[conn[2]] += g2
+    state.node_force_int[conn[0]] += -g2
+    state.node_force_int[conn[3]] += g3
+    state.node_force_int[conn[1]] += -g3
+
+
+@ti.kernel
+def hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template(), erosion: ti.template(),
+                 want_energy: ti.i32):
+    """Bending forces and energy of every live hinge."""
+    for i_h in range(hinges.count):
+        qa = hinges.quads[i_h][0]
+        qb = hinges.quads[i_h][1]
+        live = hinges.alive[i_h] != 0
+        if ti.static(erosion):
+            if live and (state.quad_alive[qa] == 0 or state.quad_alive[qb] == 0):
+                hinges.alive[i_h] = ti.i8(0)  # its stored energy leaves with the eroded element
+                state.eroded_energy[None] += hinges.energy[i_h]
+                live = False
+        if live:
+            ca = model.quad_conn[qa]
+            cb = model.quad_conn[qb]
+            xa0 = model.node_ref[ca[0]] + state.node_disp[ca[0]]
+            xa1 = model.node_ref[ca[1]] + state.node_disp[ca[1]]
+            xa2 = model.node_ref[ca[2]] + state.node_disp[ca[2]]
+            xa3 = model.node_ref[ca[3]] + state.node_disp[ca[3]]
+            xb0 = model.node_ref[cb[0]] + state.node_disp[cb[0]]
+            xb1 = model.node_ref[cb[1]] + state.node_disp[cb[1]]
+            xb2 = model.node_ref[cb[2]] + state.node_disp[cb[2]]
+            xb3 = model.node_ref[cb[3]] + state.node_disp[cb[3]]
+            da1 = xa2 - xa0
+            da2 = xa3 - xa1
+            db1 = xb2 - xb0
+            db2 = xb3 - xb1
+            big_na = da1.cross(da2)
+            big_nb = db1.cross(db2)
+            n1 = big_na.normalized()
+            n2 = big_nb.normalized()
+            i0 = hinges.edge[i_h][0]
+            i1 = hinges.edge[i_h][1]
+            ev = (model.node_ref[i1] + state.node_disp[i1]) - (model.node_ref[i0] + state.node_disp[i0])
+            elen = ev.norm()
+            ehat = ev / elen
+            c = n1.dot(n2)
+            cr = n1.cross(n2)
+            s = cr.dot(ehat)
+            k = hinges.stiffness[i_h]
+            c0 = hinges.cos_rest[i_h]
+            s0 = hinges.sin_rest[i_h]
+            energy = k * (1.0 - c * c0 - s * s0)
+            hinges.energy[i_h] = ti.f64(energy)
+            if want_energy:
+                state.part_internal[model.quad_ply[qa]] += ti.f64(energy)
+            # dW/dn1, dW/dn2, dW/de_hat
+            g_n1 = -k * (c0 * n2 + s0 * n2.cross(ehat))
+            g_n2 = -k * (c0 * n1 + s0 * ehat.cross(n1))
+            g_e = -k * s0 * cr
+            _scatter_quad(model, state, ca, -_normal_gradient(g_n1, big_na), da1, da2)
+            _scatter_quad(model, state, cb, -_normal_gradient(g_n2, big_nb), db1, db2)
+            g_edge = (g_e - ehat.dot(g_e) * ehat) / elen  # dW/dx1 = g_edge, dW/dx0 = -g_edge
+            state.node_force_int[i1] += -g_edge
+            state.node_force_int[i0] += g_edge
+
+
+@ti.data_oriented
+class Hinges:
+    """Bending hinges: quads (H, 2), edge (H, 2) node ids, stiffness (H,) N m, cos_rest/sin_rest
+    (H,) of the rest angle, alive (H,), energy (H,) J at the last step."""
+
+    def __init__(self, ref):
+        from .. import backend
+        import numpy as np
+
+        self.count = len(ref.stiffness)
+        h = max(self.count, 1)
+        real = backend.real
+        self.quads = ti.Vector.field(2, ti.i32, shape=h)
+        self.edge = ti.Vector.field(2, ti.i32, shape=h)
+        self.stiffness = ti.field(real, shape=h)
+        self.cos_rest = ti.field(real, shape=h)
+        self.sin_rest = ti.field(real, shape=h)
+        self.alive = ti.field(ti.i8, shape=h)
+        self.energy = ti.field(ti.f64, shape=h)
+        if self.count:
+            backend.load(self.quads, ref.quads)
+            backend.load(self.edge, ref.edge)
+            backend.load(self.stiffness, ref.stiffness)
+            backend.load(self.cos_rest, np.cos(ref.rest_angle))
+            backend.load(self.sin_rest, np.sin(ref.rest_angle))
+        self.alive.fill(1)

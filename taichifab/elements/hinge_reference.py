@@ -1,0 +1,73 @@
+"""Bending hinges between neighbouring quads (numpy only): topology and rest state.
+
+A hinge is an interior edge shared by two quads. Its energy W = k (1 - cos(theta - theta0)),
+with theta the signed angle between the two quads' normals about the edge, is the discrete
+bending energy of a rotation-free shell (Grinspun et al., "Discrete shells", 2003; Onate's
+rotation-free shell family); for small angles W = k (theta - theta0)^2 / 2 with
+k = D L / d: D = E t^3 / 12 the plate bending stiffness per width for the modulus that bends
+across this edge, L the edge length, d the distance between the two quad centres. The rest angle
+theta0 keeps the crimp stress-free.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class HingeReference:
+    """H hinges. quads (H, 2) the two quads; edge (H, 2) the shared nodes (in quad 0's order);
+    stiffness (H,) k, N m; rest_angle (H,) theta0, rad."""
+
+    quads: np.ndarray
+    edge: np.ndarray
+    stiffness: np.ndarray
+    rest_angle: np.ndarray
+
+
+def _normals(x):
+    n = np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def signed_angle(n1, n2, edge_dir):
+    """Angle from n1 to n2 about edge_dir, rad (the kernel's definition)."""
+    return np.arctan2(np.sum(np.cross(n1, n2) * edge_dir, axis=1), np.sum(n1 * n2, axis=1))
+
+
+def build_hinges(node_position: np.ndarray, conn: np.ndarray, quad_axis: np.ndarray,
+                 quad_moduli: np.ndarray, node_thickness: np.ndarray, same_group: np.ndarray | None = None,
+                 scale: float = 1.0) -> HingeReference:
+    """Hinges over every edge shared by two quads (of the same group, when groups are given).
+
+    quad_moduli: (E, 2) modulus along material axis 1 and 2, Pa: an edge across axis 1 (the
+    quads line up along axis 1) bends with E1, an edge along axis 1 with E2. node_thickness:
+    (N,) m; the hinge thickness is the mean of its two edge nodes. scale multiplies k.
+    """
+    e = len(conn)
+    edges = np.stack([conn[:, [0, 1]], conn[:, [1, 2]], conn[:, [2, 3]], conn[:, [3, 0]]], axis=1)  # (E, 4, 2)
+    key = np.sort(edges, axis=2).reshape(-1, 2)
+    owner = np.repeat(np.arange(e), 4)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    key, owner_sorted = key[order], owner[order]
+    same = np.all(key[1:] == key[:-1], axis=1)
+    first = np.flatnonzero(same)
+    qa, qb = owner_sorted[first], owner_sorted[first + 1]
+    if same_group is not None:
+        keep = same_group[qa] == same_group[qb]
+        first, qa, qb = first[keep], qa[keep], qb[keep]
+    edge_nodes = edges.reshape(-1, 2)[order][first]  # as ordered in one of the quads
+    x = node_position
+    xa, xb = x[conn[qa]], x[conn[qb]]
+    ca, cb = xa.mean(axis=1), xb.mean(axis=1)
+    edge_vec = x[edge_nodes[:, 1]] - x[edge_nodes[:, 0]]
+    length = np.linalg.norm(edge_vec, axis=1)
+    d = np.linalg.norm(cb - ca, axis=1)
+    axis3 = np.column_stack([quad_axis[qa], np.zeros(len(qa))])
+    across_axis1 = np.abs(np.sum(axis3 * (edge_vec / length[:, None]), axis=1)) < 0.5
+    modulus = np.where(across_axis1, quad_moduli[qa, 0], quad_moduli[qa, 1])
+    t = node_thickness[edge_nodes].mean(axis=1)
+    stiffness = scale * modulus * t**3 / 12.0 * length / d
+    rest = signed_angle(_normals(xa), _normals(xb), edge_vec / length[:, None])
+    return HingeReference(quads=np.column_stack([qa, qb]).astype(np.int32), edge=edge_nodes.astype(np.int32),
+                          stiffness=stiffness, rest_angle=rest)
