@@ -1,9 +1,11 @@
 """Run outcome: perforation, rebound and residual velocity (DESIGN.md section 9).
 
-Perforated = no live fabric is left in the projectile's way (inside its footprint, ahead of its
-rear, not outrunning it: probes.fabric_probe) and the contact force has been zero for a while;
-residual velocity = the projectile's velocity along the shot line (+z) then. A stopped
-projectile has a residual velocity <= 0.
+Perforated = for a while, no live fabric still attached to the clamp has been in the
+projectile's way (inside its footprint, ahead of its rear, not outrunning it; see
+simulator.Runner._blocking), so it no longer touches anything that can stop it; debris it
+pushes along (yarn pieces broken free on all sides) does not count. Residual velocity = the
+projectile's velocity along the shot line (+z) then. A stopped projectile has a residual
+velocity <= 0.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class OutcomeTracker:
     window: float = 2.0e-6
     moving_back: float = 1.0
     last_contact_time: float = 0.0
+    last_blocked_time: float = 0.0
     touched: bool = False
     decided: Outcome | None = None
     decision_time: float | None = None
@@ -42,15 +45,16 @@ class OutcomeTracker:
         """Feed one output sample; return the outcome once it is decided."""
         if self.decided is not None:
             return self.decided
+        if blocking_nodes > 0:
+            self.last_blocked_time = time
         if in_contact:
             self.last_contact_time = time
             self.touched = True
+        if not self.touched:
             return None
-        if not self.touched or time - self.last_contact_time < self.window:
-            return None
-        if blocking_nodes == 0 and velocity_z > 0.0:
+        if (blocking_nodes == 0 and velocity_z > 0.0 and time - self.last_blocked_time >= self.window):
             return self._decide(Outcome.PERFORATED, time, velocity_z)
-        if velocity_z < 0.0:
+        if velocity_z < 0.0 and not in_contact and time - self.last_contact_time >= self.window:
             return self._decide(Outcome.REBOUNDED, time, velocity_z)
         return None
 
@@ -58,7 +62,7 @@ class OutcomeTracker:
         """Classify at the end time when no earlier decision was made."""
         if self.decided is not None:
             return self.decided
-        if not in_contact and velocity_z > 0.0 and blocking_nodes == 0:
+        if velocity_z > 0.0 and blocking_nodes == 0 and self.touched:
             self.notes.append("perforation decided at the end time, before the contact-free window closed")
             return self._decide(Outcome.PERFORATED, time, velocity_z)
         if velocity_z < 0.0 and (not in_contact or velocity_z < -self.moving_back):

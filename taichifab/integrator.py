@@ -129,6 +129,12 @@ class Integrator:
                             if shape is not None else (0.0, 0.0, 0.0))
 
     def step(self, want_energy: bool = False) -> None:
+        """One central-difference step: forces at x^n, then the update to x^{n+1}."""
+        self.forces(want_energy)
+        self.advance(want_energy)
+
+    def forces(self, want_energy: bool = False) -> None:
+        """Internal and contact forces at x^n (node_force_int, node_force_contact)."""
         m, s, f = self.model, self.state, self.features
         e = int(want_energy)
         if e:
@@ -164,6 +170,12 @@ class Integrator:
             analytic_contact(m, s, f.analytic_shape, f.has_friction, f.has_erosion, *self._shape_args,
                              c.friction, c.penalty_scale)
             self.launch_counts["analytic_contact"] += 1
+
+    def advance(self, want_energy: bool = False) -> None:
+        """Velocities, positions, projectile and clock from the forces of :meth:`forces`."""
+        m, s, f = self.model, self.state, self.features
+        e = int(want_energy)
+        sc = self.surface
         any_contact = f.has_contact or f.has_self_contact
         update_nodes(m, s, f.fixed_time_step, any_contact, f.has_prescribed, f.has_erosion, f.scatter, e)
         self.launch_counts["update_nodes"] += 1

@@ -16,6 +16,7 @@ result.h5 layout (SI units, names carry units):
   /history/back_face/max_node_deflection_m (n,) largest |u_z| of a live free node, /history/contact_nodes, /history/time_step_s
   /history/momentum/{ply_k, projectile}_kg_m_s (n, 3)
   /damage/eroded_elements (m,) element ids, /damage/failure_time_s (m,); /damage/ply_k attrs
+  eroded_count and, for yarn-level plies, broken_yarns with the dataset broken_yarn_ids
   /final/{node_reference_m, node_displacement_m, node_alive, node_ply, node_boundary,
           quad_connectivity, quad_ply, quad_alive}
   /model attrs: membrane material values (SI) and the feature record
@@ -71,7 +72,12 @@ def write_result(out_dir: str | Path, result) -> Path:
         dmg.create_dataset("eroded_elements", data=result.final["eroded_elements"])
         dmg.create_dataset("failure_time_s", data=result.final["failure_time_s"])
         for k, count in enumerate(s["eroded_per_ply"]):
-            dmg.create_group(f"ply_{k + 1}").attrs["eroded_count"] = count
+            ply = dmg.create_group(f"ply_{k + 1}")
+            ply.attrs["eroded_count"] = count
+            if result.final.get("broken_yarns"):
+                ids = np.asarray(result.final["broken_yarns"][k], dtype=np.int32)
+                ply.create_dataset("broken_yarn_ids", data=ids)
+                ply.attrs["broken_yarns"] = len(ids)
         fin = h5.create_group("final")
         for name in ("node_reference_m", "node_displacement_m", "node_alive", "node_ply", "node_boundary",
                      "quad_connectivity", "quad_ply", "quad_alive"):

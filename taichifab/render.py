@@ -97,7 +97,59 @@ def history_plot(result, path: str | Path) -> Path:
     return path
 
 
+def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zoom_mm: float | None = None) -> Path:
+    """Yarn-level damage seen from the impact side: warp blue, weft orange, eroded elements red,
+    broken yarns magenta. Yarns are drawn in depth order, so the one on top at a crossover shows."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.patches import Patch
+
+    plt = _pyplot()
+    f = result.final
+    mesh = result.setup.mesh
+    n_ply = int(f["node_ply"].max()) + 1
+    if plies is None:
+        plies = sorted({0, n_ply - 1})
+    x_ref = f["node_reference_m"]
+    z_now = (x_ref + f["node_displacement_m"])[:, 2]
+    conn = f["quad_connectivity"]
+    alive = f["quad_alive"].astype(bool)
+    weft = (mesh.quad_axis[:, 1] > 0.5)
+    fig, axes = plt.subplots(1, len(plies), figsize=(5.8 * len(plies), 5.6), squeeze=False)
+    for ax, k in zip(axes[0], plies):
+        sel = np.flatnonzero(f["quad_ply"] == k)
+        broken = set(f["broken_yarns"][k]) if f.get("broken_yarns") else set()
+        order = sel[np.argsort(-z_now[conn[sel]].mean(axis=1))]  # far side first, impact side on top
+        colours = np.where(weft[order], "#fdae6b", "#6baed6").astype(object)
+        if broken:
+            colours[np.isin(mesh.quad_yarn[order], list(broken))] = "#e377c2"
+        colours[~alive[order]] = "#d62728"
+        polys = x_ref[conn[order]][:, :, :2] * 1e3
+        ax.add_collection(PolyCollection(polys, facecolors=list(colours), edgecolors="none"))
+        ax.autoscale_view()
+        if zoom_mm:
+            ax.set_xlim(-zoom_mm, zoom_mm)
+            ax.set_ylim(-zoom_mm, zoom_mm)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x, warp (mm)")
+        ax.set_ylabel("y, weft (mm)")
+        ax.set_title(f"ply {k + 1}: {int(np.sum(~alive[sel]))} eroded elements, {len(broken)} broken yarns")
+    fig.legend(handles=[Patch(color="#6baed6", label="warp"), Patch(color="#fdae6b", label="weft"),
+                        Patch(color="#e377c2", label="broken yarn"), Patch(color="#d62728", label="eroded")],
+               loc="lower center", ncol=4)
+    fig.subplots_adjust(bottom=0.17)
+    s = result.summary
+    fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s -> "
+                 f"{s['residual_velocity_m_s']:.0f} m/s, {s['outcome']}", fontsize=10)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def write_images(out_dir: str | Path, result) -> list[Path]:
     """All images of a run into ``out_dir``."""
     out = Path(out_dir)
-    return [displacement_map(result, out / "displacement.png"), history_plot(result, out / "history.png")]
+    images = [displacement_map(result, out / "displacement.png"), history_plot(result, out / "history.png")]
+    if result.setup.mesh.quad_yarn is not None:
+        images.append(yarn_damage_map(result, out / "yarn_damage.png"))
+    return images

@@ -238,6 +238,10 @@ class Runner:
         shape = self.setup.projectile
         fabric_probe(m, s, m.features.has_erosion, shape.radius, shape.rear_extent, self._probe)
         probe = self._probe.to_numpy()
+        eroded_j = float(s.eroded_energy[None])
+        blocking = int(probe[0])
+        if blocking and eroded_j > 0.0:
+            blocking = self._blocking_attached(shape)
         ke = s.part_kinetic.to_numpy()
         ie = s.part_internal.to_numpy()
         hg = s.part_hourglass.to_numpy()
@@ -250,7 +254,7 @@ class Runner:
             time=t, ke=ke, ie=ie, hg=hg, momentum=momentum, pos=pos, vel=vel, force=force,
             contact_J=-float(s.contact_work[None]), friction_J=float(s.friction_work[None]),
             eroded_J=float(s.eroded_energy[None]), external_J=float(s.external_work[None]),
-            contact_nodes=int(s.contact_nodes[None]), blocking_nodes=int(probe[0]),
+            contact_nodes=int(s.contact_nodes[None]), blocking_nodes=blocking,
             max_deflection=float(probe[1]), impact_disp=disp, dt=float(s.dt[None]))
         s.contact_nodes[None] = 0
         total = float(ke.sum() + ie.sum() + hg.sum()) + row["contact_J"] + row["eroded_J"]
@@ -276,6 +280,37 @@ class Runner:
                 f"t = {t * 1e6:.3f} us exceeds solver.energy_error_limit "
                 f"({self.scene.solver.energy_error_limit * 100:.0f}%): the integration is unstable; {hint}")
         return row
+
+    def _blocking_attached(self, shape) -> int:
+        """Live fabric nodes in the projectile's way that are still connected to the clamp.
+
+        Connectivity through live elements only (contact does not hold fabric together), from
+        scipy's connected components; recomputed only when an element has eroded since.
+        """
+        m, s = self.model, self.state
+        alive = s.quad_alive.to_numpy().astype(bool)
+        n_alive = int(alive.sum())
+        if getattr(self, "_components_alive", None) != n_alive:
+            from scipy.sparse import coo_matrix
+            from scipy.sparse.csgraph import connected_components
+
+            conn = m.mesh.quad_conn[alive]
+            rows = np.repeat(conn, 4, axis=1).ravel()
+            cols = np.tile(conn, (1, 4)).ravel()
+            graph = coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(m.node_count,) * 2)
+            _, label = connected_components(graph, directed=False)
+            fixed = m.mesh.node_boundary == BoundaryKind.FIXED
+            self._attached = np.isin(label, np.unique(label[fixed])) if fixed.any() else np.ones(m.node_count, bool)
+            self._components_alive = n_alive
+        x = m.mesh.node_position + s.node_disp.to_numpy()
+        v = s.node_vel.to_numpy()[:, 2]
+        centre = np.asarray(s.projectile_pos[None].to_numpy(), dtype=float)
+        v_proj = float(s.projectile_vel[None][2])
+        reach = shape.radius + 1e-3
+        live = s.node_alive.to_numpy().astype(bool) & (m.mesh.node_boundary != BoundaryKind.FIXED)
+        in_way = (live & self._attached & (np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1]) < reach)
+                  & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_proj))
+        return int(in_way.sum())
 
     def _decide(self, row: dict):
         return self.tracker.update(row["time"], row["contact_nodes"] > 0, row["vel"][2],
@@ -337,6 +372,14 @@ class Runner:
             ratio = float(s.dt_ratio_max[None])
             if ratio > 1.0:
                 notes.append(f"solver.time_step_us exceeded the stable element step by up to {ratio:.2f}x")
+        broken = []
+        if m.mesh.quad_yarn is not None:
+            from .geometry.weave import broken_yarns
+
+            for k in range(plies):
+                in_ply = m.mesh.quad_ply == k
+                broken.append(broken_yarns(_select_quads(m.mesh, in_ply), alive[in_ply]).tolist())
+        final["broken_yarns"] = broken
         summary = dict(
             impact_velocity_m_s=float(self.setup.projectile_velocity[2]),
             residual_velocity_m_s=float(tr.residual_velocity),
@@ -349,11 +392,20 @@ class Runner:
             precision=self.scene.solver.precision,
             energy_balance_error=float(np.max(np.abs(hist["energy/balance_error"]))),
             eroded_per_ply=[int(np.sum(m.mesh.quad_ply[eroded] == k)) for k in range(plies)],
+            broken_yarns_per_ply=[len(b) for b in broken] if broken else None,
             element_count=int(m.quad_count),
             node_count=int(m.node_count),
             max_deflection_m=_peak_deflection(hist, plies),
         )
         return RunResult(loaded, self.setup, hist, final, summary, notes, dict(self.integrator.launch_counts))
+
+
+def _select_quads(mesh, keep: np.ndarray):
+    """The yarn bookkeeping of a subset of quads (enough for weave.broken_yarns)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(quad_yarn=mesh.quad_yarn[keep], quad_station=mesh.quad_station[keep],
+                           quad_across=mesh.quad_across[keep])
 
 
 def _peak_deflection(hist: dict, plies: int) -> float:
@@ -408,7 +460,9 @@ def summary_line(result: RunResult) -> str:
     s = result.summary
     return (f"{result.loaded.scene.name}: impact {s['impact_velocity_m_s']:.1f} m/s -> residual "
             f"{s['residual_velocity_m_s']:.1f} m/s, {s['outcome']}, "
-            f"{sum(s['eroded_per_ply'])} eroded elements, max deflection {s['max_deflection_m'] * 1e3:.2f} mm, "
+            f"{sum(s['eroded_per_ply'])} eroded elements, "
+            + (f"{sum(s['broken_yarns_per_ply'])} broken yarns, " if s.get("broken_yarns_per_ply") else "")
+            + f"max deflection {s['max_deflection_m'] * 1e3:.2f} mm, "
             f"energy error {s['energy_balance_error'] * 100:.2f}%, {s['steps']} steps in "
             f"{s['wall_time_s']:.1f} s ({s['arch']}, {s['precision']})")
 

@@ -64,8 +64,9 @@ def _default_fabric():
 # --------------------------------------------------------------------------- wave speed
 
 
-def _prescribed_model(mesh, material, arch: str, precision: str):
-    """Model, state and integrator of a mesh with prescribed-velocity nodes (no contact)."""
+def _prescribed_model(mesh, material, arch: str, precision: str, self_contact: bool = False,
+                      friction: float = 0.0, bending: bool = False):
+    """Model, state and integrator of a mesh with prescribed-velocity nodes, no projectile."""
     from . import backend
     from .features import Features
 
@@ -74,12 +75,18 @@ def _prescribed_model(mesh, material, arch: str, precision: str):
     from .model import build_model
     from .state import State
 
-    features = Features(has_erosion=False, has_contact=False, has_self_contact=False, has_friction=False, has_prescribed=True, has_bending=False,
+    features = Features(has_erosion=False, has_contact=False, has_self_contact=self_contact,
+                        has_friction=friction > 0.0, has_prescribed=True, has_bending=bending,
                         projectile_kind="none", analytic_shape=None, element_kinds=("membrane_quad",),
                         force_assembly="gather", fixed_time_step=False, precision=precision)
     model = build_model(mesh, [material], features, hourglass_coefficient=0.05)
     state = State(model)
-    return model, state, Integrator(model, state)
+    surface = None
+    if self_contact:
+        from .contact.surface import SurfaceContact, contact_groups
+
+        surface = SurfaceContact(model, contact_groups(mesh), 24, 0.1, friction)
+    return model, state, Integrator(model, state, surface)
 
 
 def step_wave_speed(mesh, material, wave_speed_hint: float, arch: str = "cpu", precision: str = "f64",
@@ -201,6 +208,117 @@ def case_membrane_wave_speed_matched(arch: str) -> CaseResult:
 # --------------------------------------------------------------------------- mass
 
 
+def measure_friction_ratio(mu: float, arch: str = "cpu", precision: str = "f64", speed: float = 10.0,
+                           overlap: float = 1e-6, steps: int = 20) -> float:
+    """Tangential over normal contact force of a yarn piece pressed on a fixed yarn and dragged.
+
+    The upper piece (1 mm) moves at ``speed`` (m/s) along x, pressed into the lower one (3 mm,
+    fixed) by ``overlap`` (m); the forces are summed over the upper piece's nodes.
+    """
+    from .geometry.mesh import BoundaryKind, concatenate
+    from .geometry.weave import straight_yarn
+    from .homogenise import yarn_material
+
+    spec = _yarn_spec()
+    lower = straight_yarn(spec, 0.003)
+    upper = straight_yarn(spec, 0.001)
+    lower.node_boundary[:] = BoundaryKind.FIXED
+    h = 0.5 * spec.thickness
+    upper.node_position[:, 2] += 2.0 * h - overlap
+    upper.node_boundary[:] = BoundaryKind.PRESCRIBED
+    upper.node_prescribed_velocity[:] = [speed, 0.0, 0.0]
+    upper.quad_yarn[:] = 1
+    mesh = concatenate([lower, upper])
+    model, state, integ = _prescribed_model(mesh, yarn_material(_default_fabric()), arch, precision,
+                                            self_contact=True, friction=mu)
+    top = np.arange(lower.node_count, mesh.node_count)
+    for _ in range(steps):
+        integ.forces()
+        f = state.node_force_contact.to_numpy()[top].sum(axis=0)
+        integ.advance()
+    return float(np.hypot(f[0], f[1]) / abs(f[2]))
+
+
+def case_friction_coefficient(arch: str) -> CaseResult:
+    mu = _default_fabric_friction()
+    return CaseResult("friction_coefficient", mu, measure_friction_ratio(mu, arch), 0.05, "-",
+                      "yarn piece pressed on a yarn and dragged at 10 m/s")
+
+
+def _default_fabric_friction() -> float:
+    from .config import load_config
+
+    return load_config().scene.contact.friction
+
+
+def crossing_preload(arch: str = "cpu", precision: str = "f64", lift: float = 0.06e-3, duration: float = 4e-6) -> dict:
+    """Press a crossover: the whole weft is pushed by ``lift`` (m) into the warp over
+    ``duration`` (s) while the warp's ends are held, so the warp bends and stretches over it.
+    Returns the largest overlap seen as a fraction of the contact thickness, and the largest
+    contact force on the warp, N."""
+    from .geometry.mesh import BoundaryKind
+    from .geometry.weave import WARP, single_crossover
+    from .homogenise import weave_spec, yarn_material
+
+    fabric = _default_fabric()
+    spec = weave_spec(fabric, elements_across=4, elements_per_span=7)
+    w = single_crossover(spec, 0.006)
+    mesh = w.mesh
+    x = mesh.node_position
+    warp_nodes = np.unique(mesh.quad_conn[w.yarn_direction[mesh.quad_yarn] == WARP])
+    weft_nodes = np.setdiff1d(np.arange(mesh.node_count), warp_nodes)
+    end_x = np.isclose(np.abs(x[:, 0]), np.abs(x[warp_nodes, 0]).max())
+    warp_ends = np.intersect1d(warp_nodes, np.flatnonzero(end_x))
+    mesh.node_boundary[warp_ends] = BoundaryKind.FIXED
+    mesh.node_boundary[weft_nodes] = BoundaryKind.PRESCRIBED
+    # the weft lies on the impact side of the warp at the origin (z < 0): push it along +z
+    sign = -1.0 if x[weft_nodes, 2][np.argmin(np.abs(x[weft_nodes, 1]))] < 0 else 1.0
+    mesh.node_prescribed_velocity[weft_nodes] = [0.0, 0.0, -sign * lift / duration]
+    model, state, integ = _prescribed_model(mesh, yarn_material(fabric), arch, precision, self_contact=True,
+                                            friction=0.2, bending=True)
+    force = 0.0
+    while float(state.time[None]) < duration:
+        integ.forces()
+        force = max(force, float(np.abs(state.node_force_contact.to_numpy()[warp_nodes, 2].sum())))
+        integ.advance()
+    return dict(max_overlap_ratio=float(integ.surface.max_overlap_ratio[None]), force=force)
+
+
+def case_crossing_yarns_no_penetration(arch: str) -> CaseResult:
+    got = crossing_preload(arch)
+    return CaseResult("crossing_yarns_no_penetration", 0.0, got["max_overlap_ratio"], 0.05,
+                      "fraction of contact thickness",
+                      f"weft pushed 60 um into the warp, peak contact force {got['force']:.3g} N; "
+                      "measured = largest overlap / contact thickness")
+
+
+def weave_rest_kinetic_energy(arch: str = "cpu", precision: str = "f64", steps: int = 200) -> float:
+    """Largest kinetic energy (J) of an untouched 4 mm weave patch over ``steps`` steps."""
+    from .geometry.mesh import BoundaryKind
+    from .geometry.weave import plain_weave
+    from .homogenise import weave_spec, yarn_material
+
+    fabric = _default_fabric()
+    w = plain_weave(weave_spec(fabric, elements_across=2, elements_per_span=4), 0.004)
+    mesh = w.mesh
+    # one node prescribed at rest: the model needs no projectile and no clamp to be at rest
+    mesh.node_boundary[0] = BoundaryKind.PRESCRIBED
+    model, state, integ = _prescribed_model(mesh, yarn_material(fabric), arch, precision, self_contact=True,
+                                            friction=0.2, bending=True)
+    worst = 0.0
+    for _ in range(steps):
+        integ.step(want_energy=True)
+        worst = max(worst, float(state.part_kinetic[0]))
+    return worst
+
+
+def case_weave_at_rest(arch: str) -> CaseResult:
+    ke = weave_rest_kinetic_energy(arch)
+    return CaseResult("weave_at_rest", 0.0, ke, 1e-18, "J",
+                      "untouched weave, contact and bending on, 200 steps in f64; measured = largest kinetic "
+                      "energy (f32 round-off gives about 1e-11 J)")
+
+
 def case_yarn_wave_speed(arch: str) -> CaseResult:
     from .homogenise import yarn_material
 
@@ -285,6 +403,20 @@ def case_energy_conservation(arch: str) -> CaseResult:
                       "measured = max |E(t) - E0| / E0")
 
 
+def case_energy_conservation_weave(arch: str) -> CaseResult:
+    from . import simulator
+    from .config import load_config
+
+    overrides = ["target.model=meso", "target.size_mm=8", "target.clamp.kind=four_edges",
+                 "target.meso.elements_across=2", "target.meso.elements_per_span=3", "projectile.velocity_m_s=30",
+                 "contact.friction=0", "target.fabric.yarn_material.strength_GPa=null", "solver.end_time_us=15",
+                 "solver.precision=f64", "solver.early_stop=false", "output.images=false", f"solver.arch={arch}"]
+    result = simulator.run(load_config(None, overrides), progress=False)
+    return CaseResult("energy_conservation_weave", 0.0, result.summary["energy_balance_error"], 0.01,
+                      "fraction of initial energy",
+                      "sphere 30 m/s on an 8 mm woven patch: yarn-yarn contact and bending, no friction/failure")
+
+
 CASES: dict[str, Callable[[str], CaseResult]] = {
     "membrane_wave_speed": case_membrane_wave_speed,
     "membrane_wave_speed_matched": case_membrane_wave_speed_matched,
@@ -292,6 +424,10 @@ CASES: dict[str, Callable[[str], CaseResult]] = {
     "areal_density": case_areal_density,
     "areal_density_macro": case_areal_density_macro,
     "energy_conservation": case_energy_conservation,
+    "energy_conservation_weave": case_energy_conservation_weave,
+    "weave_at_rest": case_weave_at_rest,
+    "friction_coefficient": case_friction_coefficient,
+    "crossing_yarns_no_penetration": case_crossing_yarns_no_penetration,
 }
 
 

@@ -18,3 +18,14 @@ def tiny_scene(*overrides):
 @pytest.fixture
 def tiny():
     return tiny_scene
+
+
+MESO = [
+    "target.model=meso", "target.size_mm=8", "target.clamp.kind=four_edges", "target.meso.elements_across=2",
+    "target.meso.elements_per_span=3", "output.images=false",
+]
+
+
+def meso_scene(*overrides):
+    """A coarse yarn-level patch: 8 mm square, yarn ends clamped, 2 elements across a yarn."""
+    return load_config(None, MESO + list(overrides))

@@ -17,6 +17,9 @@ target:
   # element_size_mm 0.4: x1.6 (1.39 GPa). See README, "Calibration".
   membrane_strength_scale: 1.6
   clamp: {kind: circular, diameter_mm: 50.8}
+  # used with --set target.model=meso: a coarse yarn-level mesh that runs in minutes on a laptop
+  # (reference fidelity is 6 across and 7 per span: about 0.4 M elements, a GPU job)
+  meso: {elements_across: 2, elements_per_span: 3}
 projectile:
   $ref: projectile/sphere_5_56mm
   velocity_m_s: 250

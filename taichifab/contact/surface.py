@@ -72,6 +72,7 @@ class SurfaceContact:
         self.bucket_fill = ti.field(ti.i32, shape=self.table_size)
         self.bucket_items = ti.field(ti.i32, shape=max(e, 1))
         self.quad_bucket = ti.field(ti.i32, shape=max(e, 1))
+        self.quad_centre = ti.Vector.field(3, backend.real, shape=max(e, 1))
         self.candidates = ti.field(ti.i32, shape=(n, self.capacity))
         self.candidate_count = ti.field(ti.i32, shape=n)
         self.disp_at_build = ti.Vector.field(3, backend.real, shape=n)
@@ -114,6 +115,7 @@ def hash_segments(model: ti.template(), state: ti.template(), sc: ti.template())
                              + _position(model, state, conn[2]) + _position(model, state, conn[3]))
             b = _hash(_cell(centre, sc.cell_size), sc.table_size)
             sc.quad_bucket[i_e] = b
+            sc.quad_centre[i_e] = centre
             ti.atomic_add(sc.bucket_count[b], 1)
 
 
@@ -150,25 +152,23 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
             x = _position(model, state, i_n)
             c0 = _cell(x, sc.cell_size)
             group = sc.node_group[i_n]
-            for di, dj, dk in ti.static(ti.ndrange((-1, 2), (-1, 2), (-1, 2))):
-                b = _hash(c0 + ti.Vector([di, dj, dk]), sc.table_size)
-                for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
-                    i_e = sc.bucket_items[k]
-                    if sc.quad_group[i_e] != group:
-                        conn = model.quad_conn[i_e]
-                        centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
-                                         + _position(model, state, conn[2]) + _position(model, state, conn[3]))
-                        if (centre - x).norm_sqr() < reach * reach:
-                            seen = 0
-                            for j in range(count):  # hash collisions can list a bucket twice
-                                if sc.candidates[i_n, j] == i_e:
-                                    seen = 1
-                            if seen == 0:
-                                if count < sc.capacity:
-                                    sc.candidates[i_n, count] = i_e
-                                    count += 1
-                                else:
-                                    sc.overflow[None] = 1
+            buckets = ti.Vector([0] * 27)
+            for cell in ti.static(range(27)):
+                b = _hash(c0 + ti.Vector([cell // 9 - 1, (cell // 3) % 3 - 1, cell % 3 - 1]), sc.table_size)
+                buckets[cell] = b
+                repeated = False  # two neighbour cells can hash to one bucket: scan it once
+                for earlier in ti.static(range(cell)):
+                    if buckets[earlier] == b:
+                        repeated = True
+                if not repeated:
+                    for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
+                        i_e = sc.bucket_items[k]
+                        if sc.quad_group[i_e] != group and (sc.quad_centre[i_e] - x).norm_sqr() < reach * reach:
+                            if count < sc.capacity:
+                                sc.candidates[i_n, count] = i_e
+                                count += 1
+                            else:
+                                sc.overflow[None] = 1
         sc.candidate_count[i_n] = count
     sc.travel[None] = 0.0
 

@@ -199,8 +199,7 @@ def straight_yarn(spec: WeaveSpec, length: float, elements_along: int | None = N
     """One straight (uncrimped) yarn along x from -length/2 to length/2, all nodes free."""
     dl = spec.span / spec.elements_per_span
     n_along = elements_along or max(2, 2 * int(round(length / dl / 2)))  # even: a node at x = 0
-    flat = WeaveSpec(spec.span, spec.width, spec.thickness, spec.fibre_area, spec.elements_across,
-                     spec.elements_per_span, spec.section)
+    flat = spec
     eta = (np.arange(flat.elements_across + 1) / flat.elements_across - 0.5) * flat.width
     t = section_profile(eta, flat.width, flat.thickness, flat.section)
     area = np.sum(0.5 * (t[1:] + t[:-1]) * np.diff(eta))
@@ -216,6 +215,7 @@ def straight_yarn(spec: WeaveSpec, length: float, elements_along: int | None = N
         node_boundary=np.zeros(len(pos), dtype=np.int8), quad_conn=quads,
         quad_ply=np.zeros(len(quads), dtype=np.int32), quad_axis=np.tile([1.0, 0.0], (len(quads), 1)),
         node_thickness=np.tile(t, n_along + 1) * flat.fibre_area / area,
+        node_contact_thickness=np.tile(flat.contact_profile(eta), n_along + 1),
         quad_yarn=np.zeros(len(quads), dtype=np.int32), quad_station=ia.ravel().astype(np.int32),
         quad_across=ic.ravel().astype(np.int32))
 
@@ -252,3 +252,25 @@ def areal_density(weave: Weave, density: float) -> float:
         along = mesh.node_position[np.unique(mesh.quad_conn[sel]), 0 if direction == WARP else 1]
         total += quad_mass[sel].sum() / ((along.max() - along.min()) * len(yarns) * span)
     return float(total)
+
+
+def single_crossover(spec: WeaveSpec, length: float) -> Weave:
+    """The central warp and weft yarn of a plain weave (one crossover at the origin), each of
+    ``length`` (m): the smallest piece of fabric with yarn-yarn contact."""
+    full = plain_weave(spec, length)
+    m = full.mesh
+    central = np.flatnonzero(np.isclose(full.yarn_offset, 0.0))
+    keep = np.isin(m.quad_yarn, central)
+    used = np.unique(m.quad_conn[keep])
+    remap = -np.ones(m.node_count, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    yarn_map = -np.ones(full.yarn_count, dtype=np.int64)
+    yarn_map[central] = np.arange(len(central))
+    mesh = FabricMesh(
+        node_position=m.node_position[used], node_ply=m.node_ply[used], node_boundary=m.node_boundary[used],
+        quad_conn=remap[m.quad_conn[keep]].astype(np.int32), quad_ply=m.quad_ply[keep], quad_axis=m.quad_axis[keep],
+        node_thickness=m.node_thickness[used], node_contact_thickness=m.node_contact_thickness[used],
+        quad_yarn=yarn_map[m.quad_yarn[keep]].astype(np.int32), quad_station=m.quad_station[keep],
+        quad_across=m.quad_across[keep])
+    return Weave(mesh, full.contact_thickness[used], full.yarn_direction[central], full.yarn_offset[central],
+                 full.crimp_amplitude, full.thickness_scale)
