@@ -18,7 +18,7 @@ from .contact.analytic import analytic_contact
 from .contact.surface import (fill_buckets, gather_candidates, hash_segments, prefix_buckets,
                               surface_contact_forces, track_travel)
 from .elements.assembly import gather_forces
-from .elements.hinge import hinge_forces
+from .elements.hinge import gather_hinge_forces, hinge_forces
 from .elements.membrane import membrane_forces
 from .erosion import erode_elements
 from .geometry.mesh import BoundaryKind
@@ -153,6 +153,7 @@ class Integrator:
                 self.launch_counts["gather_forces"] += 1
             if m.hinges is not None and m.hinges.count:
                 hinge_forces(m, s, m.hinges, f.has_erosion, e)
+                gather_hinge_forces(m, s, m.hinges)
                 self.launch_counts["hinge_forces"] += 1
         sc = self.surface
         if sc is not None:

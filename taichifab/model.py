@@ -158,7 +158,7 @@ class Model:
             self.hinge_reference = build_hinges(mesh.node_position, mesh.quad_conn, mesh.quad_axis, moduli,
                                                 t_bend, same_group=group * 1000 + mesh.quad_ply,
                                                 scale=bending_scale)
-            self.hinges = Hinges(self.hinge_reference)
+            self.hinges = Hinges(self.hinge_reference, mesh.quad_conn, mesh.node_count)
         # nodes the probes follow: the node nearest the shot line in each ply
         self.impact_node = np.array([self._nearest_on_axis(k) for k in range(self.ply_count)], dtype=np.int32)
 

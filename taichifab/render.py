@@ -152,4 +152,6 @@ def write_images(out_dir: str | Path, result) -> list[Path]:
     images = [displacement_map(result, out / "displacement.png"), history_plot(result, out / "history.png")]
     if result.setup.mesh.quad_yarn is not None:
         images.append(yarn_damage_map(result, out / "yarn_damage.png"))
+        reach = 2.0 * result.setup.projectile.radius * 1e3
+        images.append(yarn_damage_map(result, out / "yarn_damage_zoom.png", zoom_mm=reach))
     return images

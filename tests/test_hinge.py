@@ -26,7 +26,7 @@ def _curved_patch():
 
 def _hinge_energy_and_forces(mesh, disp):
     backend.init("cpu", "f64")
-    from taichifab.elements.hinge import hinge_forces
+    from taichifab.elements.hinge import gather_hinge_forces, hinge_forces
     from taichifab.model import build_model
     from taichifab.state import State
 
@@ -36,6 +36,7 @@ def _hinge_energy_and_forces(mesh, disp):
     state.node_force_int.fill(0.0)
     state.part_internal.fill(0.0)
     hinge_forces(model, state, model.hinges, False, 1)
+    gather_hinge_forces(model, state, model.hinges)
     return float(state.part_internal[0]), state.node_force_int.to_numpy(), model
 
 

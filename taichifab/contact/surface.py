@@ -57,6 +57,8 @@ class SurfaceContact:
         self.margin = float(margin if margin is not None else max(2.0 * h_max, 0.25 * reach))
         self.search_radius = 2.0 * h_max + self.margin
         self.cell_size = reach + self.search_radius
+        self.reach = reach
+        self.h_max = h_max
         self.capacity = int(capacity)
         self.penalty_scale = float(penalty_scale)
         self.friction = float(friction)
@@ -253,12 +255,16 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
             best_e = ti.Vector([-1, -1])
             best_d = ti.Vector([0.0, 0.0])
             best_g = ti.Vector([-(10**6), -(10**6)])
+            cull = sc.reach + h_n + sc.h_max  # no segment farther than this from its centre can touch
             for j in range(sc.candidate_count[i_n]):
                 i_e = sc.candidates[i_n, j]
-                if state.quad_alive[i_e]:
-                    conn = model.quad_conn[i_e]
-                    w, q = closest_on_quad(x, _position(model, state, conn[0]), _position(model, state, conn[1]),
-                                           _position(model, state, conn[2]), _position(model, state, conn[3]))
+                conn = model.quad_conn[i_e]
+                p0 = _position(model, state, conn[0])
+                p1 = _position(model, state, conn[1])
+                p2 = _position(model, state, conn[2])
+                p3 = _position(model, state, conn[3])
+                if state.quad_alive[i_e] and (0.25 * (p0 + p1 + p2 + p3) - x).norm_sqr() < cull * cull:
+                    w, q = closest_on_quad(x, p0, p1, p2, p3)
                     h_s = 0.0
                     for a in ti.static(range(4)):
                         h_s += w[a] * model.node_half_thickness[conn[a]]

@@ -3,7 +3,9 @@
 W = k (1 - cos(theta - theta0)) = k (1 - c cos theta0 - s sin theta0) with c = n1 . n2 and
 s = (n1 x n2) . e_hat; the forces are the exact gradient (through each quad's diagonal normal
 N = (x2 - x0) x (x3 - x1) and the edge direction), so bending is conservative and frame invariant.
-Forces are added atomically to node_force_int after the membrane assembly.
+Each hinge writes its forces into 8 slots (the corners of its two quads, the edge term folded
+into the first quad's corners); a node-centric gather adds them to node_force_int after the
+membrane assembly: no atomics, deterministic.
 """
 
 from ..backend import ti
@@ -18,16 +20,13 @@ def _normal_gradient(g_n, big_n):
 
 
 @ti.func
-def _scatter_quad(model, state, conn, g_big_n, d1, d2):
-    """Add the forces -df/dx to the 4 nodes of a quad, given g_big_n = -df/dN for its normal
-    N = d1 x d2, d1 = x2 - x0, d2 = x3 - x1."""
-    # with g = -df/dN: force on x2 = d2 x g (x0: minus that), on x3 = g x d1 (x1: minus that)
+def _quad_forces(g_big_n, d1, d2):
+    """Forces -df/dx on the 4 corners of a quad, given g_big_n = -df/dN for its normal
+    N = d1 x d2, d1 = x2 - x0, d2 = x3 - x1: on x2 d2 x g (x0: minus that), on x3 g x d1
+    (x1: minus that)."""
     g2 = d2.cross(g_big_n)
     g3 = g_big_n.cross(d1)
-    state.node_force_int[conn[2]] += g2
-    state.node_force_int[conn[0]] += -g2
-    state.node_force_int[conn[3]] += g3
-    state.node_force_int[conn[1]] += -g3
+    return -g2, -g3, g2, g3
 
 
 @ti.kernel
@@ -81,19 +80,43 @@ def hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template
             g_n1 = -k * (c0 * n2 + s0 * n2.cross(ehat))
             g_n2 = -k * (c0 * n1 + s0 * ehat.cross(n1))
             g_e = -k * s0 * cr
-            _scatter_quad(model, state, ca, -_normal_gradient(g_n1, big_na), da1, da2)
-            _scatter_quad(model, state, cb, -_normal_gradient(g_n2, big_nb), db1, db2)
+            a0, a1, a2, a3 = _quad_forces(-_normal_gradient(g_n1, big_na), da1, da2)
+            b0, b1, b2, b3 = _quad_forces(-_normal_gradient(g_n2, big_nb), db1, db2)
             g_edge = (g_e - ehat.dot(g_e) * ehat) / elen  # dW/dx1 = g_edge, dW/dx0 = -g_edge
-            state.node_force_int[i1] += -g_edge
-            state.node_force_int[i0] += g_edge
+            fa = ti.Matrix.rows([a0, a1, a2, a3])
+            la = hinges.edge_local[i_h]
+            for r in ti.static(range(3)):
+                fa[la[0], r] += g_edge[r]
+                fa[la[1], r] += -g_edge[r]
+            base = 8 * i_h
+            for c in ti.static(range(4)):
+                hinges.slot_force[base + c] = ti.Vector([fa[c, 0], fa[c, 1], fa[c, 2]])
+            hinges.slot_force[base + 4] = b0
+            hinges.slot_force[base + 5] = b1
+            hinges.slot_force[base + 6] = b2
+            hinges.slot_force[base + 7] = b3
+
+
+@ti.kernel
+def gather_hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template()):
+    """Add the hinge slot forces around each node to node_force_int."""
+    for i_n in range(model.node_count):
+        f = ti.Vector([0.0, 0.0, 0.0])
+        for k in range(hinges.node_start[i_n], hinges.node_start[i_n + 1]):
+            code = hinges.node_slot[k]
+            if hinges.alive[code >> 3]:
+                f += hinges.slot_force[code]
+        state.node_force_int[i_n] += f
 
 
 @ti.data_oriented
 class Hinges:
-    """Bending hinges: quads (H, 2), edge (H, 2) node ids, stiffness (H,) N m, cos_rest/sin_rest
-    (H,) of the rest angle, alive (H,), energy (H,) J at the last step."""
+    """Bending hinges: quads (H, 2), edge (H, 2) node ids, edge_local (H, 2) their corner index
+    in the first quad, stiffness (H,) N m, cos_rest/sin_rest (H,) of the rest angle, alive (H,),
+    energy (H,) J at the last step, slot_force (8H, 3) N, node_start (N+1,) / node_slot (8H,)
+    the node-to-slot incidence for the gather."""
 
-    def __init__(self, ref):
+    def __init__(self, ref, conn, node_count):
         from .. import backend
         import numpy as np
 
@@ -107,7 +130,19 @@ class Hinges:
         self.sin_rest = ti.field(real, shape=h)
         self.alive = ti.field(ti.i8, shape=h)
         self.energy = ti.field(ti.f64, shape=h)
+        self.edge_local = ti.Vector.field(2, ti.i32, shape=h)
+        self.slot_force = ti.Vector.field(3, real, shape=8 * h)
+        self.node_start = ti.field(ti.i32, shape=node_count + 1)
+        self.node_slot = ti.field(ti.i32, shape=8 * h)
         if self.count:
+            corners = np.concatenate([conn[ref.quads[:, 0]], conn[ref.quads[:, 1]]], axis=1)  # (H, 8)
+            local = np.stack([np.argmax(conn[ref.quads[:, 0]] == ref.edge[:, [j]], axis=1) for j in (0, 1)], axis=1)
+            nodes = corners.ravel()
+            order = np.argsort(nodes, kind="stable")
+            start = np.concatenate([[0], np.cumsum(np.bincount(nodes, minlength=node_count))])
+            backend.load(self.edge_local, local)
+            backend.load(self.node_start, start)
+            backend.load(self.node_slot, np.arange(nodes.size)[order])
             backend.load(self.quads, ref.quads)
             backend.load(self.edge, ref.edge)
             backend.load(self.stiffness, ref.stiffness)
