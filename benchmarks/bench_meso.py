@@ -15,14 +15,15 @@ import time
 from pathlib import Path
 
 
-def bench(arch, precision, size_mm, across, per_span, steps, contact=True):
+def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formulation="one_point"):
     from taichifab import backend
     from taichifab.config import load_config
     from taichifab.simulator import plan
 
     scene = load_config(None, ["target.model=meso", f"target.size_mm={size_mm}", "target.clamp.kind=four_edges",
                                f"target.meso.elements_across={across}", f"target.meso.elements_per_span={per_span}",
-                               f"solver.precision={precision}", "projectile.standoff_mm=0"]).scene
+                               f"solver.precision={precision}", "projectile.standoff_mm=0",
+                               f"target.meso.formulation={formulation}"]).scene
     setup = plan(scene)
     backend.init(arch, precision)
     from taichifab.backend import ti
@@ -31,7 +32,7 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True):
                                            hash_segments, prefix_buckets, surface_contact_forces, track_travel)
     from taichifab.elements.assembly import gather_forces
     from taichifab.elements.hinge import gather_hinge_forces, hinge_forces
-    from taichifab.elements.membrane import membrane_forces
+    from taichifab.elements.membrane import membrane_forces, membrane_forces_full
     from taichifab.erosion import erode_elements
     from taichifab.integrator import advance_clock, update_nodes
     from taichifab.model import ContactParams, build_model
@@ -52,7 +53,8 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True):
         gather_candidates(model, state, sc, True)
 
     phases = {
-        "membrane": lambda: membrane_forces(model, state, True, False, 0),
+        "membrane": lambda: (membrane_forces_full if formulation == "full" else membrane_forces)(
+            model, state, True, False, 0),
         "erosion": lambda: erode_elements(model, state),
         "assembly": lambda: gather_forces(model, state),
         "bending": lambda: (hinge_forces(model, state, model.hinges, True, 0),
@@ -88,7 +90,7 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True):
     if contact:
         totals["contact_build"] = build_s * steps / rebuild_every
     step_s = sum(totals.values()) / steps
-    return dict(arch=arch, precision=precision, contact=contact, elements=n, nodes=model.node_count,
+    return dict(arch=arch, precision=precision, contact=contact, formulation=formulation, elements=n, nodes=model.node_count,
                 hinges=model.hinges.count, steps=steps, rebuild_every_steps=rebuild_every,
                 phase_seconds_per_step={k: v / steps for k, v in totals.items()},
                 phase_share={k: v / sum(totals.values()) for k, v in totals.items()},
@@ -104,11 +106,13 @@ def main():
     ap.add_argument("--arch", default="cpu")
     args = ap.parse_args()
     rows = []
-    for precision in ("f32", "f64"):
-        for contact in (True, False):
-            row = bench(args.arch, precision, args.size_mm, args.across, args.per_span, args.steps, contact)
-            rows.append(row)
-            print(f"{precision} contact={contact!s:5s} {row['elements']} elements: "
+    cases = [("f32", True, "one_point"), ("f32", False, "one_point"), ("f64", True, "one_point"),
+             ("f64", False, "one_point"), ("f32", True, "full"), ("f32", False, "full")]
+    for precision, contact, formulation in cases:
+        row = bench(args.arch, precision, args.size_mm, args.across, args.per_span, args.steps, contact, formulation)
+        rows.append(row)
+        if True:
+            print(f"{precision} {formulation:9s} contact={contact!s:5s} {row['elements']} elements: "
                   f"{row['step_element_updates_per_s'] / 1e6:5.2f} M element-updates/s; shares: "
                   + ", ".join(f"{k} {v * 100:.0f}%" for k, v in row["phase_share"].items()))
     device = args.arch if args.arch != "cpu" else f"cpu-{platform.machine()}"

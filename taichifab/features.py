@@ -22,7 +22,8 @@ class Features:
     prescribed velocity; has_bending: rotation-free bending hinges between yarn elements; projectile_kind: 'analytic_rigid' or 'none'; analytic_shape: the
     :class:`AnalyticShape` of an analytic projectile (else None); element_kinds: element blocks
     present; force_assembly: 'gather' or 'scatter'; fixed_time_step: a user time step replaces the
-    computed one; precision: 'f32' or 'f64'.
+    computed one; precision: 'f32' or 'f64'; quad_formulation: 'one_point' (with hourglass
+    control) or 'full' (2 x 2 Gauss).
     """
 
     has_erosion: bool
@@ -37,6 +38,7 @@ class Features:
     force_assembly: str
     fixed_time_step: bool
     precision: str
+    quad_formulation: str = "one_point"
 
     @property
     def scatter(self) -> bool:

@@ -19,7 +19,7 @@ from .contact.surface import (fill_buckets, gather_candidates, hash_segments, pr
                               surface_contact_forces, track_travel)
 from .elements.assembly import gather_forces
 from .elements.hinge import gather_hinge_forces, hinge_forces
-from .elements.membrane import membrane_forces
+from .elements.membrane import membrane_forces, membrane_forces_full
 from .erosion import erode_elements
 from .geometry.mesh import BoundaryKind
 from .model import Model
@@ -143,7 +143,10 @@ class Integrator:
             s.part_hourglass.fill(0.0)
             s.part_momentum.fill(0.0)
         if m.quad_count:
-            membrane_forces(m, s, f.has_erosion, f.scatter, e)
+            if f.quad_formulation == "full":
+                membrane_forces_full(m, s, f.has_erosion, f.scatter, e)
+            else:
+                membrane_forces(m, s, f.has_erosion, f.scatter, e)
             self.launch_counts["membrane_forces"] += 1
             if f.has_erosion:
                 erode_elements(m, s)

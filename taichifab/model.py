@@ -41,7 +41,9 @@ class Model:
       quad_conn (E, 4) node ids; quad_frame (E, 3x2) reference axes e1 (material 1), e2;
       quad_dndx (E, 4x2) shape gradients at the centre, 1/m; quad_gamma (E, 4) hourglass vectors;
       quad_volume (E,) reference volume A t, m^3; quad_hg_stiffness (E,) N/m;
-      quad_material (E,) material id; quad_ply (E,) ply index.
+      quad_material (E,) material id; quad_ply (E,) ply index;
+      fully integrated only: quad_dndx_gauss (E, 4, 4x2) gradients at the Gauss points, 1/m;
+      quad_weight_gauss (E, 4) Gauss areas, m^2; quad_area (E,) m^2.
     Materials (M = material_count), plane-stress orthotropic membrane:
       mat_E11, mat_E22, mat_G12 Pa; mat_nu12 -; mat_strength Pa (0 = none); mat_wave_speed m/s;
       mat_toe_strain crimp toe, -; mat_compression_ratio stiffness fraction in compression, -.
@@ -136,6 +138,16 @@ class Model:
         backend.load(self.mat_toe_strain, np.array([p.toe_strain for p in materials]))
         backend.load(self.mat_compression_ratio, np.array([p.compression_ratio for p in materials]))
 
+        if features.quad_formulation == "full":
+            from .elements.quad_reference import gauss_reference
+
+            dndx_g, weight_g = gauss_reference(mesh.node_position, mesh.quad_conn, ref)
+            self.quad_dndx_gauss = ti.Matrix.field(4, 2, real, shape=(e, 4), layout=aos)
+            self.quad_weight_gauss = ti.field(real, shape=(e, 4))
+            self.quad_area = ti.field(real, shape=e)
+            backend.load(self.quad_dndx_gauss, dndx_g)
+            backend.load(self.quad_weight_gauss, weight_g)
+            backend.load(self.quad_area, ref.area)
         if features.has_prescribed:
             self.node_prescribed_velocity = ti.Vector.field(3, real, shape=n, layout=aos)
             backend.load(self.node_prescribed_velocity, mesh.node_prescribed_velocity)

@@ -77,6 +77,7 @@ def plan(scene: Scene) -> Setup:
         force_assembly=scene.solver.force_assembly,
         fixed_time_step=scene.solver.time_step_us is not None,
         precision=scene.solver.precision,
+        quad_formulation=tgt.meso.formulation if tgt.model == "meso" else "one_point",
     )
     off = scene.projectile.offset_mm
     top = float(mesh.node_position[:, 2].min())

@@ -26,32 +26,34 @@ def _patch(distort=True):
     return mesh
 
 
-def _forces(mesh, disp, material=MEMBRANE, hourglass=0.05, scatter=False):
+def _forces(mesh, disp, material=MEMBRANE, hourglass=0.05, scatter=False, formulation="one_point"):
     backend.init("cpu", "f64")
     from taichifab.elements.assembly import gather_forces
-    from taichifab.elements.membrane import membrane_forces
+    from taichifab.elements.membrane import membrane_forces, membrane_forces_full
     from taichifab.model import build_model
     from taichifab.state import State
 
-    feats = Features(**{**FEATURES.__dict__, "force_assembly": "scatter" if scatter else "gather"})
+    feats = Features(**{**FEATURES.__dict__, "force_assembly": "scatter" if scatter else "gather",
+                        "quad_formulation": formulation})
     model = build_model(mesh, [material], feats, hourglass_coefficient=hourglass)
     state = State(model)
     backend.load(state.node_disp, disp)
     state.part_internal.fill(0.0)
     state.part_hourglass.fill(0.0)
-    membrane_forces(model, state, False, scatter, 1)
+    (membrane_forces_full if formulation == "full" else membrane_forces)(model, state, False, scatter, 1)
     if not scatter:
         gather_forces(model, state)
     return (state.node_force_int.to_numpy(), float(state.part_internal[0]), float(state.part_hourglass[0]),
             float(state.dt_stable[None]), model)
 
 
-def test_constant_strain_patch_is_exact():
+@pytest.mark.parametrize("formulation", ["one_point", "full"])
+def test_constant_strain_patch_is_exact(formulation):
     mesh = _patch()
     X = mesh.node_position
     ex, ey = 0.01, -0.002
     disp = np.column_stack([ex * X[:, 0], ey * X[:, 1], np.zeros(len(X))])
-    f, energy, hg, _, model = _forces(mesh, disp)
+    f, energy, hg, _, model = _forces(mesh, disp, formulation=formulation)
     boundary = np.any(np.isclose(np.abs(X[:, :2]), 1.5e-3), axis=1)
     # interior nodes in equilibrium under a uniform strain, for distorted quads too
     assert np.abs(f[~boundary]).max() < 1e-9 * np.abs(f).max()
@@ -68,34 +70,35 @@ def test_constant_strain_patch_is_exact():
     assert -f[right, 0].sum() == pytest.approx(sig_x * m.thickness * 0.003, rel=1e-9)
 
 
-def test_rigid_rotation_costs_nothing_and_strain_survives_rotation():
+@pytest.mark.parametrize("formulation", ["one_point", "full"])
+def test_rigid_rotation_costs_nothing_and_strain_survives_rotation(formulation):
     mesh = _patch()
     X = mesh.node_position
     c, s = math.cos(0.7), math.sin(0.7)
     R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    f, energy, hg, _, _ = _forces(mesh, X @ R.T - X)
+    f, energy, hg, _, _ = _forces(mesh, X @ R.T - X, formulation=formulation)
     assert energy == pytest.approx(0.0, abs=1e-18) and hg == pytest.approx(0.0, abs=1e-18)
     assert np.abs(f).max() < 1e-6
     stretched = X * [1.01, 1.0, 1.0]
-    _, e_flat, _, _, _ = _forces(mesh, stretched - X)
-    _, e_rot, _, _, _ = _forces(mesh, stretched @ R.T - X)
+    _, e_flat, _, _, _ = _forces(mesh, stretched - X, formulation=formulation)
+    _, e_rot, _, _, _ = _forces(mesh, stretched @ R.T - X, formulation=formulation)
     assert e_rot == pytest.approx(e_flat, rel=1e-9)
 
 
-@pytest.mark.parametrize("scatter", [False, True])
-def test_forces_are_the_energy_gradient(scatter):
+@pytest.mark.parametrize("scatter,formulation", [(False, "one_point"), (True, "one_point"), (False, "full")])
+def test_forces_are_the_energy_gradient(scatter, formulation):
     mesh = _patch()
     rng = np.random.default_rng(7)
     disp = rng.normal(scale=2e-5, size=(mesh.node_count, 3))
-    f, e0, h0, _, _ = _forces(mesh, disp, scatter=scatter)
+    f, e0, h0, _, _ = _forces(mesh, disp, scatter=scatter, formulation=formulation)
     for i_n, k in [(5, 0), (6, 2), (9, 1)]:
         step = 1e-9
         plus = disp.copy()
         plus[i_n, k] += step
         minus = disp.copy()
         minus[i_n, k] -= step
-        _, ep, hp, _, _ = _forces(mesh, plus, scatter=scatter)
-        _, em, hm, _, _ = _forces(mesh, minus, scatter=scatter)
+        _, ep, hp, _, _ = _forces(mesh, plus, scatter=scatter, formulation=formulation)
+        _, em, hm, _, _ = _forces(mesh, minus, scatter=scatter, formulation=formulation)
         numeric = -((ep + hp) - (em + hm)) / (2 * step)
         assert f[i_n, k] == pytest.approx(numeric, rel=1e-5, abs=1e-6 * np.abs(f).max())
 
@@ -116,3 +119,18 @@ def test_stable_step_is_length_over_wave_speed():
     _, _, _, dt, model = _forces(mesh, np.zeros((mesh.node_count, 3)))
     c = math.sqrt(MEMBRANE.E11 / (MEMBRANE.density * (1 - MEMBRANE.nu12**2 * MEMBRANE.E22 / MEMBRANE.E11)))
     assert dt == pytest.approx(0.5e-3 / c, rel=1e-9)
+
+
+def test_fully_integrated_quad_has_no_hourglass_mode():
+    from taichifab.geometry.mesh import FabricMesh
+
+    X = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0], [1e-3, 1e-3, 0.0], [0.0, 1e-3, 0.0]])
+    mesh = FabricMesh(node_position=X, node_ply=np.zeros(4, np.int32), node_boundary=np.zeros(4, np.int8),
+                      quad_conn=np.array([[0, 1, 2, 3]]), quad_ply=np.zeros(1, np.int32),
+                      quad_axis=np.array([[1.0, 0.0]]))
+    disp = np.zeros((4, 3))
+    disp[:, 0] = 1e-6 * np.array([1.0, -1.0, 1.0, -1.0])  # the hourglass pattern
+    _, energy_full, _, _, _ = _forces(mesh, disp, hourglass=0.0, formulation="full")
+    _, energy_one, hg_one, _, _ = _forces(mesh, disp, hourglass=0.0)
+    assert energy_one == pytest.approx(0.0, abs=1e-25) and hg_one == 0.0  # one point: a zero-energy mode
+    assert energy_full > 0.0  # 2 x 2 Gauss: the checkerboard is strained

@@ -19,10 +19,12 @@ def test_untouched_weave_stays_at_rest():
     assert np.abs(r.final["node_displacement_m"]).max() < 1e-9
 
 
-def test_elastic_impact_on_the_weave_conserves_energy():
+@pytest.mark.parametrize("formulation", ["one_point", "full"])
+def test_elastic_impact_on_the_weave_conserves_energy(formulation):
     r = simulator.run(meso_scene("projectile.velocity_m_s=30", "contact.friction=0", "solver.end_time_us=15",
                                  "target.fabric.yarn_material.strength_GPa=null", "solver.precision=f64",
-                                 "solver.early_stop=false"), progress=False)
+                                 "solver.early_stop=false", f"target.meso.formulation={formulation}"),
+                      progress=False)
     assert r.history["contact_nodes"].max() > 0
     assert r.summary["energy_balance_error"] < 0.01
     assert r.history["energy/ply_1/internal_J"].max() > 1e-3 * r.history["energy/initial_J"][0]  # yarns loaded

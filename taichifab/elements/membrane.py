@@ -85,3 +85,77 @@ def membrane_forces(model: ti.template(), state: ti.template(), erosion: ti.temp
                         state.node_force_int[conn[a]] += f
                 else:
                     state.quad_force[4 * i_e + a] = f
+
+
+@ti.kernel
+def membrane_forces_full(model: ti.template(), state: ti.template(), erosion: ti.template(),
+                         scatter: ti.template(), want_energy: ti.i32):
+    """Fully integrated (2 x 2 Gauss) variant: no hourglass modes, so no hourglass control;
+    the element fails when any Gauss point reaches the strength."""
+    for i_e in range(model.quad_count):
+        if state.quad_alive[i_e]:
+            conn = model.quad_conn[i_e]
+            frame = model.quad_frame[i_e]
+            e1 = ti.Vector([frame[0, 0], frame[1, 0], frame[2, 0]])
+            e2 = ti.Vector([frame[0, 1], frame[1, 1], frame[2, 1]])
+            u0 = state.node_disp[conn[0]]
+            u1 = state.node_disp[conn[1]]
+            u2 = state.node_disp[conn[2]]
+            u3 = state.node_disp[conn[3]]
+            i_m = model.quad_material[i_e]
+            thickness = model.quad_volume[i_e] / model.quad_area[i_e]
+            f0 = ti.Vector([0.0, 0.0, 0.0])
+            f1 = ti.Vector([0.0, 0.0, 0.0])
+            f2 = ti.Vector([0.0, 0.0, 0.0])
+            f3 = ti.Vector([0.0, 0.0, 0.0])
+            strain_energy = ti.f64(0.0)
+            worst = -1e30
+            for g in ti.static(range(4)):
+                b = model.quad_dndx_gauss[i_e, g]
+                p = e1 + u0 * b[0, 0] + u1 * b[1, 0] + u2 * b[2, 0] + u3 * b[3, 0]
+                q = e2 + u0 * b[0, 1] + u1 * b[1, 1] + u2 * b[2, 1] + u3 * b[3, 1]
+                la = p.norm()
+                lb = q.norm()
+                gam = p.dot(q) / (la * lb)
+                sig_a, sig_b, tau, w = orthotropic_membrane_stress(
+                    la - 1.0, lb - 1.0, gam, model.mat_E11[i_m], model.mat_E22[i_m],
+                    model.mat_G12[i_m], model.mat_nu12[i_m], model.mat_toe_strain[i_m],
+                    model.mat_compression_ratio[i_m])
+                vol = model.quad_weight_gauss[i_e, g] * thickness
+                pa = sig_a * p / la + tau * (q / (la * lb) - gam * p / (la * la))
+                pb = sig_b * q / lb + tau * (p / (la * lb) - gam * q / (lb * lb))
+                f0 += -vol * (pa * b[0, 0] + pb * b[0, 1])
+                f1 += -vol * (pa * b[1, 0] + pb * b[1, 1])
+                f2 += -vol * (pa * b[2, 0] + pb * b[2, 1])
+                f3 += -vol * (pa * b[3, 0] + pb * b[3, 1])
+                strain_energy += ti.f64(vol * w)
+                worst = ti.max(worst, max_principal_stress_2d(sig_a, sig_b, tau))
+            x0 = model.node_ref[conn[0]] + u0
+            x1 = model.node_ref[conn[1]] + u1
+            x2 = model.node_ref[conn[2]] + u2
+            x3 = model.node_ref[conn[3]] + u3
+            area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
+            edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
+            ti.atomic_min(state.dt_stable[None], area / edge / model.mat_wave_speed[i_m])
+            failing = 0
+            if ti.static(erosion):
+                strength = model.mat_strength[i_m]
+                if strength > 0.0 and worst >= strength:
+                    failing = 1
+                    state.quad_failing[i_e] = ti.i8(1)
+                    half_step_work = ti.f64(f0.dot(state.node_vel[conn[0]]) + f1.dot(state.node_vel[conn[1]])
+                                            + f2.dot(state.node_vel[conn[2]]) + f3.dot(state.node_vel[conn[3]]))
+                    state.quad_strain_energy[i_e] = strain_energy + half_step_work * 0.5 * ti.f64(state.dt_prev[None])
+            if want_energy and failing == 0:
+                state.part_internal[model.quad_ply[i_e]] += strain_energy
+            if ti.static(scatter):
+                if failing == 0:
+                    state.node_force_int[conn[0]] += f0
+                    state.node_force_int[conn[1]] += f1
+                    state.node_force_int[conn[2]] += f2
+                    state.node_force_int[conn[3]] += f3
+            else:
+                state.quad_force[4 * i_e + 0] = f0
+                state.quad_force[4 * i_e + 1] = f1
+                state.quad_force[4 * i_e + 2] = f2
+                state.quad_force[4 * i_e + 3] = f3

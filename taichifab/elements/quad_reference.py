@@ -59,6 +59,32 @@ def quad_reference(node_position: np.ndarray, conn: np.ndarray, axis_2d: np.ndar
         frame=np.stack([e1, e2], axis=2), dndx=dndx, gamma=gamma, area=4.0 * det, normal=normal)
 
 
+GAUSS = 1.0 / np.sqrt(3.0)
+GAUSS_POINTS = np.array([[-GAUSS, -GAUSS], [GAUSS, -GAUSS], [GAUSS, GAUSS], [-GAUSS, GAUSS]])
+
+
+def gauss_reference(node_position: np.ndarray, conn: np.ndarray, ref: QuadReference):
+    """2 x 2 Gauss data of the fully integrated quad in each element's reference frame.
+
+    Returns (dndx (E, 4, 4, 2): gradients at Gauss point g of N_a, 1/m; weight (E, 4): the
+    area each point integrates, det J, m^2; their sum is the element area).
+    """
+    x = node_position[conn]
+    centre = x.mean(axis=1, keepdims=True)
+    local = np.einsum("eai,eij->eaj", x - centre, ref.frame)  # (E, 4, 2)
+    dndx = np.zeros((len(conn), 4, 4, 2))
+    weight = np.zeros((len(conn), 4))
+    for g, (xi, eta) in enumerate(GAUSS_POINTS):
+        dn = np.stack([XI * (1 + ETA * eta) / 4.0, ETA * (1 + XI * xi) / 4.0], axis=1)  # (4, 2)
+        jac = np.einsum("eai,aj->eij", local, dn)
+        det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
+        if np.any(det <= 0):
+            raise ValueError("quad with non-positive Jacobian at a Gauss point")
+        dndx[:, g] = np.einsum("aj,eji->eai", dn, np.linalg.inv(jac))
+        weight[:, g] = det
+    return dndx, weight
+
+
 def lumped_mass(node_count: int, conn: np.ndarray, element_mass: np.ndarray) -> np.ndarray:
     """Row-sum lumping: a quarter of each element's mass to each of its nodes, kg."""
     mass = np.zeros(node_count)
