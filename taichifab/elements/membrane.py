@@ -1,13 +1,16 @@
-"""One-point quadrilateral membrane with stiffness hourglass control.
+"""Quadrilateral membrane (and yarn) elements: one-point with hourglass control, or 2 x 2 Gauss.
 
-Total-Lagrangian on the reference frame of each element: the deformation gradient at the centre,
+Total-Lagrangian on the reference frame of each element: the deformation gradient at a point,
 F = [e1 e2] + sum_a u_a (x) dN_a/dX, gives the stretched material axes p = F e1, q = F e2; the
 fabric law of materials.py gives the nominal stresses, and the nodal forces are
-f_a = -V0 (P_a dN_a/dX1 + P_b dN_a/dX2) with P_a = dW/dp, P_b = dW/dq. Hourglass: the
-Flanagan-Belytschko mode amplitude q_h = sum_a gamma_a u_a with an elastic spring
-(energy 1/2 k |q_h|^2, counted as hourglass energy). An element whose maximum principal stress
-reaches the strength is flagged here and contributes no force from this step on. Stable step: L = A / (longest edge),
-dt = L / c (LS-DYNA shell estimate), reduced by the safety factor in the integrator.
+f_a = -V (P_a dN_a/dX1 + P_b dN_a/dX2) with P_a = dW/dp, P_b = dW/dq.
+
+One-point: the centre only, with Flanagan-Belytschko stiffness hourglass control, the mode
+amplitude q_h = sum_a gamma_a u_a on an elastic spring (energy 1/2 k |q_h|^2, counted as
+hourglass energy). Fully integrated: four Gauss points, no hourglass modes, no control.
+Stable step: L = A / (longest edge), dt = L / c (LS-DYNA shell estimate), reduced by the safety
+factor in the integrator. An element whose maximum principal stress reaches the strength at any
+point is flagged here and contributes no force from this step on.
 """
 
 from ..backend import ti
@@ -15,82 +18,102 @@ from ..failure import max_principal_stress_2d
 from ..materials import orthotropic_membrane_stress
 
 
+@ti.func
+def fibre_point(model, i_m, p, q):
+    """At one point: dW/dp, dW/dq (Pa), the energy density W (J/m^3), max principal stress (Pa)."""
+    la = p.norm()
+    lb = q.norm()
+    gam = p.dot(q) / (la * lb)
+    sig_a, sig_b, tau, w = orthotropic_membrane_stress(
+        la - 1.0, lb - 1.0, gam, model.mat_E11[i_m], model.mat_E22[i_m], model.mat_G12[i_m],
+        model.mat_nu12[i_m], model.mat_toe_strain[i_m], model.mat_compression_ratio[i_m])
+    pa = sig_a * p / la + tau * (q / (la * lb) - gam * p / (la * la))
+    pb = sig_b * q / lb + tau * (p / (la * lb) - gam * q / (lb * lb))
+    return pa, pb, w, max_principal_stress_2d(sig_a, sig_b, tau)
+
+
+@ti.func
+def report_stable_step(model, state, conn, u0, u1, u2, u3, i_m):
+    """atomic-min the element's L / c into state.dt_stable (current shape)."""
+    x0 = model.node_ref[conn[0]] + u0
+    x1 = model.node_ref[conn[1]] + u1
+    x2 = model.node_ref[conn[2]] + u2
+    x3 = model.node_ref[conn[3]] + u3
+    area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
+    edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
+    ti.atomic_min(state.dt_stable[None], area / edge / model.mat_wave_speed[i_m])
+
+
+@ti.func
+def finish_element(model, state, i_e, conn, f0, f1, f2, f3, strain_energy, hg_energy, worst_stress, i_m,
+                   erosion: ti.template(), scatter: ti.template(), want_energy):
+    """Failure flag, energy accounts and force output shared by both formulations."""
+    failing = 0
+    if ti.static(erosion):
+        strength = model.mat_strength[i_m]
+        if strength > 0.0 and worst_stress >= strength:
+            failing = 1
+            state.quad_failing[i_e] = ti.i8(1)
+            # Energy leaving with the element: its energy at t^{n-1/2}, the last instant its
+            # force acted (it stops at t^{n-1/2}, not t^n, in central difference):
+            # W(x^{n-1/2}) = W(x^n) + sum_a f_a . v_a^{n-1/2} dt^{n-1/2} / 2.
+            half_step_work = ti.f64(f0.dot(state.node_vel[conn[0]]) + f1.dot(state.node_vel[conn[1]])
+                                    + f2.dot(state.node_vel[conn[2]]) + f3.dot(state.node_vel[conn[3]]))
+            state.quad_strain_energy[i_e] = (strain_energy + hg_energy
+                                             + half_step_work * 0.5 * ti.f64(state.dt_prev[None]))
+    if want_energy and failing == 0:  # a failing element's energy goes to the eroded account
+        i_p = model.quad_ply[i_e]
+        state.part_internal[i_p] += strain_energy
+        state.part_hourglass[i_p] += hg_energy
+    if ti.static(scatter):
+        if failing == 0:  # a failing element stops contributing force at once
+            state.node_force_int[conn[0]] += f0
+            state.node_force_int[conn[1]] += f1
+            state.node_force_int[conn[2]] += f2
+            state.node_force_int[conn[3]] += f3
+    else:
+        state.quad_force[4 * i_e + 0] = f0
+        state.quad_force[4 * i_e + 1] = f1
+        state.quad_force[4 * i_e + 2] = f2
+        state.quad_force[4 * i_e + 3] = f3
+
+
 @ti.kernel
 def membrane_forces(model: ti.template(), state: ti.template(), erosion: ti.template(),
                     scatter: ti.template(), want_energy: ti.i32):
-    """Element forces, energies, stable step and failure flags of every live quad."""
+    """One-point elements: forces, energies, stable step and failure flags of every live quad."""
     for i_e in range(model.quad_count):
         if state.quad_alive[i_e]:
             conn = model.quad_conn[i_e]
             b = model.quad_dndx[i_e]
             g = model.quad_gamma[i_e]
             frame = model.quad_frame[i_e]
+            u0 = state.node_disp[conn[0]]
+            u1 = state.node_disp[conn[1]]
+            u2 = state.node_disp[conn[2]]
+            u3 = state.node_disp[conn[3]]
             p = ti.Vector([frame[0, 0], frame[1, 0], frame[2, 0]])
             q = ti.Vector([frame[0, 1], frame[1, 1], frame[2, 1]])
-            qh = ti.Vector([0.0, 0.0, 0.0])
-            for a in ti.static(range(4)):
-                u = state.node_disp[conn[a]]
-                p += u * b[a, 0]
-                q += u * b[a, 1]
-                qh += u * g[a]
-            la = p.norm()
-            lb = q.norm()
-            gam = p.dot(q) / (la * lb)
+            p += u0 * b[0, 0] + u1 * b[1, 0] + u2 * b[2, 0] + u3 * b[3, 0]
+            q += u0 * b[0, 1] + u1 * b[1, 1] + u2 * b[2, 1] + u3 * b[3, 1]
+            qh = u0 * g[0] + u1 * g[1] + u2 * g[2] + u3 * g[3]
             i_m = model.quad_material[i_e]
-            sig_a, sig_b, tau, w = orthotropic_membrane_stress(
-                la - 1.0, lb - 1.0, gam, model.mat_E11[i_m], model.mat_E22[i_m],
-                model.mat_G12[i_m], model.mat_nu12[i_m], model.mat_toe_strain[i_m],
-                model.mat_compression_ratio[i_m])
-            dgam_dp = q / (la * lb) - gam * p / (la * la)
-            dgam_dq = p / (la * lb) - gam * q / (lb * lb)
-            pa = sig_a * p / la + tau * dgam_dp
-            pb = sig_b * q / lb + tau * dgam_dq
+            pa, pb, w, s1 = fibre_point(model, i_m, p, q)
             vol = model.quad_volume[i_e]
             k_hg = model.quad_hg_stiffness[i_e]
-
-            # stable time step from the current shape (DESIGN.md section 3)
-            x0 = model.node_ref[conn[0]] + state.node_disp[conn[0]]
-            x1 = model.node_ref[conn[1]] + state.node_disp[conn[1]]
-            x2 = model.node_ref[conn[2]] + state.node_disp[conn[2]]
-            x3 = model.node_ref[conn[3]] + state.node_disp[conn[3]]
-            area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
-            edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
-            ti.atomic_min(state.dt_stable[None], area / edge / model.mat_wave_speed[i_m])
-
-            strain_energy = ti.f64(vol * w)
-            hg_energy = ti.f64(0.5 * k_hg * qh.norm_sqr())
-            failing = 0
-            if ti.static(erosion):
-                strength = model.mat_strength[i_m]
-                if strength > 0.0 and max_principal_stress_2d(sig_a, sig_b, tau) >= strength:
-                    failing = 1
-                    state.quad_failing[i_e] = ti.i8(1)
-                    # Energy leaving with the element: its energy at t^{n-1/2}, the last instant
-                    # its force acted (it stops at t^{n-1/2}, not t^n, in central difference):
-                    # W(x^{n-1/2}) = W(x^n) + sum_a f_a . v_a^{n-1/2} dt^{n-1/2} / 2.
-                    half_step_work = ti.f64(0.0)
-                    for a in ti.static(range(4)):
-                        f = -vol * (pa * b[a, 0] + pb * b[a, 1]) - k_hg * g[a] * qh
-                        half_step_work += ti.f64(f.dot(state.node_vel[conn[a]]))
-                    state.quad_strain_energy[i_e] = (strain_energy + hg_energy
-                                                     + half_step_work * 0.5 * ti.f64(state.dt_prev[None]))
-            if want_energy and failing == 0:  # a failing element's energy goes to the eroded account
-                i_p = model.quad_ply[i_e]
-                state.part_internal[i_p] += strain_energy
-                state.part_hourglass[i_p] += hg_energy
-            for a in ti.static(range(4)):
-                f = -vol * (pa * b[a, 0] + pb * b[a, 1]) - k_hg * g[a] * qh
-                if ti.static(scatter):
-                    if failing == 0:  # a failing element stops contributing force at once
-                        state.node_force_int[conn[a]] += f
-                else:
-                    state.quad_force[4 * i_e + a] = f
+            report_stable_step(model, state, conn, u0, u1, u2, u3, i_m)
+            f0 = -vol * (pa * b[0, 0] + pb * b[0, 1]) - k_hg * g[0] * qh
+            f1 = -vol * (pa * b[1, 0] + pb * b[1, 1]) - k_hg * g[1] * qh
+            f2 = -vol * (pa * b[2, 0] + pb * b[2, 1]) - k_hg * g[2] * qh
+            f3 = -vol * (pa * b[3, 0] + pb * b[3, 1]) - k_hg * g[3] * qh
+            finish_element(model, state, i_e, conn, f0, f1, f2, f3, ti.f64(vol * w),
+                           ti.f64(0.5 * k_hg * qh.norm_sqr()), s1, i_m, erosion, scatter, want_energy)
 
 
 @ti.kernel
 def membrane_forces_full(model: ti.template(), state: ti.template(), erosion: ti.template(),
                          scatter: ti.template(), want_energy: ti.i32):
-    """Fully integrated (2 x 2 Gauss) variant: no hourglass modes, so no hourglass control;
+    """Fully integrated (2 x 2 Gauss) elements: no hourglass modes, so no hourglass control;
     the element fails when any Gauss point reaches the strength."""
     for i_e in range(model.quad_count):
         if state.quad_alive[i_e]:
@@ -110,52 +133,18 @@ def membrane_forces_full(model: ti.template(), state: ti.template(), erosion: ti
             f3 = ti.Vector([0.0, 0.0, 0.0])
             strain_energy = ti.f64(0.0)
             worst = -1e30
-            for g in ti.static(range(4)):
-                b = model.quad_dndx_gauss[i_e, g]
+            for gp in ti.static(range(4)):
+                b = model.quad_dndx_gauss[i_e, gp]
                 p = e1 + u0 * b[0, 0] + u1 * b[1, 0] + u2 * b[2, 0] + u3 * b[3, 0]
                 q = e2 + u0 * b[0, 1] + u1 * b[1, 1] + u2 * b[2, 1] + u3 * b[3, 1]
-                la = p.norm()
-                lb = q.norm()
-                gam = p.dot(q) / (la * lb)
-                sig_a, sig_b, tau, w = orthotropic_membrane_stress(
-                    la - 1.0, lb - 1.0, gam, model.mat_E11[i_m], model.mat_E22[i_m],
-                    model.mat_G12[i_m], model.mat_nu12[i_m], model.mat_toe_strain[i_m],
-                    model.mat_compression_ratio[i_m])
-                vol = model.quad_weight_gauss[i_e, g] * thickness
-                pa = sig_a * p / la + tau * (q / (la * lb) - gam * p / (la * la))
-                pb = sig_b * q / lb + tau * (p / (la * lb) - gam * q / (lb * lb))
+                pa, pb, w, s1 = fibre_point(model, i_m, p, q)
+                vol = model.quad_weight_gauss[i_e, gp] * thickness
                 f0 += -vol * (pa * b[0, 0] + pb * b[0, 1])
                 f1 += -vol * (pa * b[1, 0] + pb * b[1, 1])
                 f2 += -vol * (pa * b[2, 0] + pb * b[2, 1])
                 f3 += -vol * (pa * b[3, 0] + pb * b[3, 1])
                 strain_energy += ti.f64(vol * w)
-                worst = ti.max(worst, max_principal_stress_2d(sig_a, sig_b, tau))
-            x0 = model.node_ref[conn[0]] + u0
-            x1 = model.node_ref[conn[1]] + u1
-            x2 = model.node_ref[conn[2]] + u2
-            x3 = model.node_ref[conn[3]] + u3
-            area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
-            edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
-            ti.atomic_min(state.dt_stable[None], area / edge / model.mat_wave_speed[i_m])
-            failing = 0
-            if ti.static(erosion):
-                strength = model.mat_strength[i_m]
-                if strength > 0.0 and worst >= strength:
-                    failing = 1
-                    state.quad_failing[i_e] = ti.i8(1)
-                    half_step_work = ti.f64(f0.dot(state.node_vel[conn[0]]) + f1.dot(state.node_vel[conn[1]])
-                                            + f2.dot(state.node_vel[conn[2]]) + f3.dot(state.node_vel[conn[3]]))
-                    state.quad_strain_energy[i_e] = strain_energy + half_step_work * 0.5 * ti.f64(state.dt_prev[None])
-            if want_energy and failing == 0:
-                state.part_internal[model.quad_ply[i_e]] += strain_energy
-            if ti.static(scatter):
-                if failing == 0:
-                    state.node_force_int[conn[0]] += f0
-                    state.node_force_int[conn[1]] += f1
-                    state.node_force_int[conn[2]] += f2
-                    state.node_force_int[conn[3]] += f3
-            else:
-                state.quad_force[4 * i_e + 0] = f0
-                state.quad_force[4 * i_e + 1] = f1
-                state.quad_force[4 * i_e + 2] = f2
-                state.quad_force[4 * i_e + 3] = f3
+                worst = ti.max(worst, s1)
+            report_stable_step(model, state, conn, u0, u1, u2, u3, i_m)
+            finish_element(model, state, i_e, conn, f0, f1, f2, f3, strain_energy, ti.f64(0.0), worst, i_m,
+                           erosion, scatter, want_energy)
