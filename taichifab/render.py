@@ -98,8 +98,10 @@ def history_plot(result, path: str | Path) -> Path:
 
 
 def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zoom_mm: float | None = None) -> Path:
-    """Yarn-level damage seen from the impact side: warp blue, weft orange, eroded elements red,
-    broken yarns magenta. Yarns are drawn in depth order, so the one on top at a crossover shows."""
+    """Yarn-level damage seen from the impact side, at the deformed in-plane positions (so yarn
+    pull-in and slip show): warp blue, weft orange, broken yarns magenta; eroded elements are
+    gone (counted in the title). Yarns are drawn in depth order, so the one on top at a
+    crossover shows."""
     from matplotlib.collections import PolyCollection
     from matplotlib.patches import Patch
 
@@ -122,8 +124,9 @@ def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zo
         colours = np.where(weft[order], "#fdae6b", "#6baed6").astype(object)
         if broken:
             colours[np.isin(mesh.quad_yarn[order], list(broken))] = "#e377c2"
-        colours[~alive[order]] = "#d62728"
-        polys = x_ref[conn[order]][:, :, :2] * 1e3
+        order, colours = order[alive[order]], colours[alive[order]]
+        x_now = x_ref + f["node_displacement_m"]
+        polys = x_now[conn[order]][:, :, :2] * 1e3
         ax.add_collection(PolyCollection(polys, facecolors=list(colours), edgecolors="none"))
         ax.autoscale_view()
         if zoom_mm:
@@ -134,8 +137,8 @@ def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zo
         ax.set_ylabel("y, weft (mm)")
         ax.set_title(f"ply {k + 1}: {int(np.sum(~alive[sel]))} eroded elements, {len(broken)} broken yarns")
     fig.legend(handles=[Patch(color="#6baed6", label="warp"), Patch(color="#fdae6b", label="weft"),
-                        Patch(color="#e377c2", label="broken yarn"), Patch(color="#d62728", label="eroded")],
-               loc="lower center", ncol=4)
+                        Patch(color="#e377c2", label="broken yarn")],
+               loc="lower center", ncol=3)
     fig.subplots_adjust(bottom=0.17)
     s = result.summary
     fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s -> "

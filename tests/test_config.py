@@ -100,3 +100,17 @@ def test_importing_config_and_geometry_does_not_import_taichi():
             "taichifab.geometry.projectile, taichifab.homogenise, taichifab.elements.quad_reference; "
             "taichifab.load_config(); assert 'taichi' not in sys.modules, 'taichi imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_every_shipped_config_validates():
+    from pathlib import Path
+
+    from taichifab.simulator import plan
+
+    configs = sorted((Path(__file__).parent.parent / "configs").glob("*.yaml"))
+    assert configs
+    for path in configs:
+        loaded = load_config(path)
+        setup = plan(loaded.scene)
+        assert setup.mesh.quad_count > 0, path
+        assert main(["validate", str(path)]) == 0
