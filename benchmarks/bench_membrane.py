@@ -41,7 +41,7 @@ def bench(arch: str, precision: str, assembly: str, elements: int, steps: int) -
     from taichifab.state import State
 
     f = setup.features
-    model = build_model(setup.mesh, [setup.membrane], f, projectile=setup.projectile,
+    model = build_model(setup.mesh, [setup.material], f, projectile=setup.projectile,
                         contact=ContactParams(0.2, 0.1))
     state = State(model)
     # start with the sphere pressed 0.1 mm into the ply so contact is active

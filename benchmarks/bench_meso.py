@@ -39,11 +39,11 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
     from taichifab.state import State
 
     f = setup.features
-    model = build_model(setup.mesh, [setup.membrane], f, projectile=setup.projectile,
+    model = build_model(setup.mesh, [setup.material], f, projectile=setup.projectile,
                         contact=ContactParams(0.2, 0.1))
     state = State(model)
     state.set_projectile(setup.projectile_start + [0, 0, 0.05e-3], setup.projectile_velocity)
-    sc = SurfaceContact(model, contact_groups(setup.mesh), 24, 0.1, 0.2)
+    sc = SurfaceContact(model, contact_groups(setup.mesh), None, 0.1, 0.2)
     shape = setup.projectile
 
     def build():

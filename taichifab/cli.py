@@ -68,9 +68,9 @@ def _run(args) -> int:
     from .config import load_config
 
     loaded = load_config(args.config, args.overrides)
-    simulator.plan(loaded.scene)  # scene-level checks before Taichi starts
+    setup = simulator.plan(loaded.scene)  # scene-level checks before Taichi starts
     out = args.out or Path("out") / loaded.scene.name
-    result = simulator.run(loaded, arch=args.arch, progress=not args.quiet)
+    result = simulator.run(loaded, arch=args.arch, progress=not args.quiet, setup=setup)
     path = io.write_result(out, result)
     io.write_vtu(out, result)
     images = []

@@ -1,7 +1,9 @@
 """Explicit central-difference time integration: the only place that sequences kernels.
 
 One step at time t^n (positions x^n, velocities v^{n-1/2}):
-  element forces and stable step at x^n -> erosion -> gather -> contact at x^n ->
+  element forces and stable step at x^n -> erosion -> gather -> bending hinges ->
+  single-surface contact (broad phase rebuilt when nodes moved half its margin) ->
+  rigid-projectile contact ->
   v^{n+1/2} = v^{n-1/2} + a^n (dt^{n-1/2} + dt^{n+1/2}) / 2,  x^{n+1} = x^n + dt^{n+1/2} v^{n+1/2}
   -> projectile and clock.
 dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step). Energies are evaluated at

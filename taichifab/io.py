@@ -19,7 +19,7 @@ result.h5 layout (SI units, names carry units):
   eroded_count and, for yarn-level plies, broken_yarns with the dataset broken_yarn_ids
   /final/{node_reference_m, node_displacement_m, node_alive, node_ply, node_boundary,
           quad_connectivity, quad_ply, quad_alive}
-  /model attrs: membrane material values (SI) and the feature record
+  /model attrs: material_* (the ply material, SI) and feature_* (the feature record)
 """
 
 from __future__ import annotations
@@ -83,8 +83,8 @@ def write_result(out_dir: str | Path, result) -> Path:
                      "quad_connectivity", "quad_ply", "quad_alive"):
             fin.create_dataset(name, data=result.final[name], compression="gzip", compression_opts=4)
         mdl = h5.create_group("model")
-        for key, value in asdict(result.setup.membrane).items():
-            mdl.attrs[f"membrane_{key}"] = "none" if value is None else value
+        for key, value in asdict(result.setup.material).items():
+            mdl.attrs[f"material_{key}"] = "none" if value is None else value
         for key, value in asdict(result.setup.features).items():
             mdl.attrs[f"feature_{key}"] = str(value)
     os.replace(tmp, path)

@@ -14,9 +14,8 @@ from .config.schema import Scene
 from .errors import ConfigError, SimulationError
 from .features import Features
 from .geometry.membrane import ply_stack
-from .geometry.mesh import FabricMesh
+from .geometry.mesh import BoundaryKind, FabricMesh
 from .geometry.projectile import RigidShape, rigid_shape
-from .geometry.mesh import BoundaryKind
 from .geometry.weave import no_overlap_amplitude
 from .homogenise import MembraneProps, resolve_membrane, weave_spec, yarn_material
 
@@ -26,7 +25,7 @@ class Setup:
     """Everything derived from a scene before Taichi starts (numpy and Python only)."""
 
     mesh: FabricMesh
-    membrane: MembraneProps
+    material: MembraneProps  # the ply's membrane material, or the yarn material of a meso ply
     projectile: RigidShape
     features: Features
     projectile_start: np.ndarray  # centre, m
@@ -149,10 +148,11 @@ class RunResult:
 
 
 def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
-        threads: int | None = None) -> RunResult:
-    """Run a validated scene; ``arch`` overrides solver.arch."""
+        threads: int | None = None, setup: Setup | None = None) -> RunResult:
+    """Run a validated scene; ``arch`` overrides solver.arch; ``setup`` is :func:`plan`'s result
+    when the caller already has it."""
     scene = loaded.scene
-    setup = plan(scene)
+    setup = setup or plan(scene)
     arch = arch or scene.solver.arch
     from . import backend
 
@@ -161,7 +161,7 @@ def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
     from .state import State
 
     model = build_model(
-        setup.mesh, [setup.membrane], setup.features,
+        setup.mesh, [setup.material], setup.features,
         hourglass_coefficient=scene.solver.hourglass_coefficient, projectile=setup.projectile,
         contact=ContactParams(scene.contact.friction, scene.contact.penalty_scale),
         time_step_safety=scene.solver.time_step_safety,

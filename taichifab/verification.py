@@ -85,7 +85,7 @@ def _prescribed_model(mesh, material, arch: str, precision: str, self_contact: b
     if self_contact:
         from .contact.surface import SurfaceContact, contact_groups
 
-        surface = SurfaceContact(model, contact_groups(mesh), 24, 0.1, friction)
+        surface = SurfaceContact(model, contact_groups(mesh), None, 0.1, friction)
     return model, state, Integrator(model, state, surface)
 
 

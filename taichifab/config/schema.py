@@ -180,9 +180,10 @@ class Contact(Strict):
     penalty_scale: float = Field(
         default=0.1, gt=0, le=0.5,
         description="penalty stiffness k = scale * m / dt^2 (LS-DYNA soft-constraint style), dimensionless")
-    candidates_per_node: int = Field(
-        default=24, ge=4, le=256,
-        description="capacity of each node's candidate-segment list in the single-surface contact")
+    candidates_per_node: Optional[int] = Field(
+        default=None, ge=4, le=512,
+        description="capacity of each node's candidate-segment list in the single-surface contact; "
+                    "null = from the mesh (twice the segments of three layers within the search reach)")
     search_margin_mm: Optional[float] = Field(
         default=None, gt=0, le=10,
         description="broad-phase margin, mm; lists are rebuilt when a node moved half of it; "

@@ -45,7 +45,7 @@ class SurfaceContact:
     max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset.
     """
 
-    def __init__(self, model, quad_group: np.ndarray, capacity: int, penalty_scale: float, friction: float,
+    def __init__(self, model, quad_group: np.ndarray, capacity: int | None, penalty_scale: float, friction: float,
                  margin: float | None = None):
         from .. import backend
 
@@ -59,6 +59,11 @@ class SurfaceContact:
         self.cell_size = reach + self.search_radius
         self.reach = reach
         self.h_max = h_max
+        if capacity is None:
+            # segment centroids within the reach of a node: three layers (the crossing yarn, the
+            # node's neighbours, the next ply) at one centroid per smallest element area; twice that
+            density = 1.0 / float(np.min(model.quad_area_np))
+            capacity = int(np.clip(np.ceil(2 * 3 * np.pi * self.cell_size**2 * density), 16, 512))
         self.capacity = int(capacity)
         self.penalty_scale = float(penalty_scale)
         self.friction = float(friction)
@@ -251,10 +256,12 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
         if live and sc.candidate_count[i_n] > 0:
             x = _position(model, state, i_n)
             h_n = model.node_half_thickness[i_n]
-            # the deepest segment of up to two contact groups
+            # the deepest segment of up to two contact groups, with its closest point's weights
             best_e = ti.Vector([-1, -1])
             best_d = ti.Vector([0.0, 0.0])
             best_g = ti.Vector([-(10**6), -(10**6)])
+            best_w = ti.Matrix.zero(float, 2, 4)
+            best_q = ti.Matrix.zero(float, 2, 3)
             cull = sc.reach + h_n + sc.h_max  # no segment farther than this from its centre can touch
             for j in range(sc.candidate_count[i_n]):
                 i_e = sc.candidates[i_n, j]
@@ -271,29 +278,31 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                     depth = h_n + h_s - (x - q).norm()
                     if depth > 0.0:
                         g = sc.quad_group[i_e]
+                        slot = -1
                         if g == best_g[0]:
                             if depth > best_d[0]:
-                                best_e[0] = i_e
-                                best_d[0] = depth
+                                slot = 0
                         elif g == best_g[1]:
                             if depth > best_d[1]:
-                                best_e[1] = i_e
-                                best_d[1] = depth
+                                slot = 1
                         else:
-                            slot = 0 if best_d[0] <= best_d[1] else 1
-                            if depth > best_d[slot]:
-                                best_e[slot] = i_e
-                                best_d[slot] = depth
-                                best_g[slot] = g
+                            weaker = 0 if best_d[0] <= best_d[1] else 1
+                            if depth > best_d[weaker]:
+                                slot = weaker
+                        if slot >= 0:
+                            best_e[slot] = i_e
+                            best_d[slot] = depth
+                            best_g[slot] = g
+                            for a in ti.static(range(4)):
+                                best_w[slot, a] = w[a]
+                            for r in ti.static(range(3)):
+                                best_q[slot, r] = q[r]
             for s in ti.static(range(2)):
                 i_e = best_e[s]
                 if i_e >= 0:
                     conn = model.quad_conn[i_e]
-                    x0 = _position(model, state, conn[0])
-                    x1 = _position(model, state, conn[1])
-                    x2 = _position(model, state, conn[2])
-                    x3 = _position(model, state, conn[3])
-                    w, q = closest_on_quad(x, x0, x1, x2, x3)
+                    w = ti.Vector([best_w[s, 0], best_w[s, 1], best_w[s, 2], best_w[s, 3]])
+                    q = ti.Vector([best_q[s, 0], best_q[s, 1], best_q[s, 2]])
                     h_s = 0.0
                     m_s = 0.0
                     v_s = ti.Vector([0.0, 0.0, 0.0])
@@ -302,10 +311,14 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                         m_s += w[a] * model.node_mass[conn[a]]
                         v_s += w[a] * state.node_vel[conn[a]]
                     d = (x - q).norm()
-                    nrm = (x2 - x0).cross(x3 - x1).normalized()  # node on the mid-surface: face normal
+                    nrm = ti.Vector([0.0, 0.0, 1.0])
                     if d > 1e-9 * h_n:
                         nrm = (x - q) / d
-                    depth = h_n + h_s - d
+                    else:  # node on the mid-surface: the face normal
+                        x0 = _position(model, state, conn[0])
+                        nrm = (_position(model, state, conn[2]) - x0).cross(
+                            _position(model, state, conn[3]) - _position(model, state, conn[1])).normalized()
+                    depth = best_d[s]
                     m_n = model.node_mass[i_n]
                     m_eff = m_n * m_s / (m_n + m_s)
                     k = sc.penalty_scale * m_eff / (dt * dt)
