@@ -83,6 +83,8 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
             fn()
             ti.sync()
             totals[name] += time.perf_counter() - t0
+    if int(sc.overflow[None]):
+        raise RuntimeError(f"candidate list overflow (capacity {sc.capacity}): the timing would be wrong")
     n = model.quad_count
     # rebuild interval at 250 m/s: half the margin over the fastest node's travel per step
     dt = 0.9 * float(state.dt_stable[None]) if float(state.dt_stable[None]) < 1 else 1e-8
@@ -90,7 +92,8 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
     if contact:
         totals["contact_build"] = build_s * steps / rebuild_every
     step_s = sum(totals.values()) / steps
-    return dict(arch=arch, precision=precision, contact=contact, formulation=formulation, elements=n, nodes=model.node_count,
+    return dict(arch=arch, precision=precision, contact=contact, formulation=formulation, elements=n,
+                candidate_capacity=sc.capacity, mean_candidates=float(sc.candidate_count.to_numpy().mean()), nodes=model.node_count,
                 hinges=model.hinges.count, steps=steps, rebuild_every_steps=rebuild_every,
                 phase_seconds_per_step={k: v / steps for k, v in totals.items()},
                 phase_share={k: v / sum(totals.values()) for k, v in totals.items()},

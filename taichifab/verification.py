@@ -50,8 +50,9 @@ class Report:
         return "\n".join(rows)
 
     def as_json(self) -> dict:
-        return {"cases": [dict(name=c.name, expected=c.expected, measured=c.measured, rel_error=c.rel_error,
-                               tolerance=c.tolerance, passed=c.passed, unit=c.unit, note=c.note)
+        return {"cases": [dict(name=c.name, expected=float(c.expected), measured=float(c.measured),
+                               rel_error=float(c.rel_error), tolerance=float(c.tolerance), passed=bool(c.passed),
+                               unit=c.unit, note=c.note)
                           for c in self.cases]}
 
 

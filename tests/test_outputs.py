@@ -84,3 +84,15 @@ def test_shipped_default_scene_is_valid_yaml():
     from taichifab.config.loader import DEFAULT_SCENE
 
     assert yaml.safe_load(DEFAULT_SCENE.read_text())["target"]["model"] == "macro"
+
+
+def test_verify_writes_the_json_contract(tmp_path, capsys):
+    path = tmp_path / "verify.json"
+    assert main(["verify", "--case", "areal_density", "--case", "areal_density_macro", "--json", str(path)]) == 0
+    cases = json.loads(path.read_text())["cases"]
+    assert [c["name"] for c in cases] == ["areal_density", "areal_density_macro"]
+    for c in cases:
+        assert set(c) >= {"name", "expected", "measured", "rel_error", "tolerance", "passed"}
+        assert c["passed"] is True
+    assert "2 passed, 0 failed" in capsys.readouterr().out
+    assert main(["verify", "--case", "no_such_case"]) == 2

@@ -123,3 +123,17 @@ def test_f32_and_f64_agree():
     za = runs["f32"].history["projectile/velocity_m_s"][:, 2]
     zb = runs["f64"].history["projectile/velocity_m_s"][:, 2]
     assert np.allclose(za, zb, rtol=0, atol=2e-3 * 60)
+
+
+def test_two_macro_plies_touch_through_the_surface_contact():
+    r = simulator.run(tiny_scene("target.plies=2", "projectile.velocity_m_s=400"), progress=False)
+    assert r.setup.features.has_self_contact
+    assert r.launch_counts["surface_contact_forces"] == r.summary["steps"]
+    s = r.summary
+    assert s["perforated"]
+    assert s["eroded_per_ply"][0] > 0 and s["eroded_per_ply"][1] > 0  # both plies were struck
+    assert s["energy_balance_error"] < 0.02
+    h = r.history
+    # the back ply moves: the front ply pushed it through the ply-ply contact
+    assert h["energy/ply_2/kinetic_J"].max() > 0.0
+    assert "energy/ply_2/internal_J" in h
