@@ -70,12 +70,24 @@ def _run(args) -> int:
     loaded = load_config(args.config, args.overrides)
     setup = simulator.plan(loaded.scene)  # scene-level checks before Taichi starts
     out = args.out or Path("out") / loaded.scene.name
-    result = simulator.run(loaded, arch=args.arch, progress=not args.quiet, setup=setup)
+    want_images = loaded.scene.output.images and not args.no_images
+    frames, on_frame = [], None
+    if loaded.scene.output.frames:
+        series = io.MeshSeries(out, setup.mesh)
+
+        def on_frame(t, disp, alive):
+            series.add(t, disp, alive)
+            if want_images:
+                frames.append((t, disp, alive))
+
+    result = simulator.run(loaded, arch=args.arch, progress=not args.quiet, setup=setup, on_frame=on_frame)
     path = io.write_result(out, result)
     io.write_vtu(out, result)
     images = []
-    if loaded.scene.output.images and not args.no_images:
+    if want_images:
         images = render.write_images(out, result)
+        if frames:
+            images.append(render.animation(result, frames, out / "animation.gif"))
     if args.json:
         print(json.dumps(dict(result.summary, result=str(path), images=[str(i) for i in images],
                               notes=result.notes)))

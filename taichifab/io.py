@@ -115,3 +115,34 @@ def read_summary(path: str | Path) -> dict:
     """Root attributes of a result file as a dict (for scripts and tests)."""
     with h5py.File(path, "r") as h5:
         return {k: (v.item() if hasattr(v, "item") else v) for k, v in h5.attrs.items()}
+
+
+class MeshSeries:
+    """A VTU time series with a ParaView .pvd index, rewritten after every frame so a killed run
+    still leaves a readable series: ``frames/frame_NNNN.vtu`` and ``series.pvd`` in ``out_dir``."""
+
+    def __init__(self, out_dir: str | Path, mesh):
+        self.out = Path(out_dir)
+        (self.out / "frames").mkdir(parents=True, exist_ok=True)
+        self.mesh = mesh
+        self.entries: list[tuple[float, str]] = []
+
+    def add(self, time_s: float, displacement: np.ndarray, quad_alive: np.ndarray) -> None:
+        import meshio
+
+        name = f"frames/frame_{len(self.entries):04d}.vtu"
+        tmp = self.out / f"frames/.partial_{len(self.entries):04d}.vtu"
+        m = self.mesh
+        meshio.write(tmp, meshio.Mesh(
+            points=m.node_position + displacement, cells=[("quad", m.quad_conn)],
+            point_data={"displacement_m": displacement},
+            cell_data={"alive": [quad_alive.astype(np.int32)], "ply": [m.quad_ply.astype(np.int32)]}),
+            file_format="vtu")
+        os.replace(tmp, self.out / name)
+        self.entries.append((float(time_s), name))
+        rows = "\n".join(f'    <DataSet timestep="{t:.9e}" part="0" file="{f}"/>' for t, f in self.entries)
+        text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+                f"{rows}\n  </Collection>\n</VTKFile>\n")
+        tmp_index = self.out / ".series.pvd.partial"
+        tmp_index.write_text(text)
+        os.replace(tmp_index, self.out / "series.pvd")

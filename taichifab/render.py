@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -158,3 +159,44 @@ def write_images(out_dir: str | Path, result) -> list[Path]:
         reach = 2.0 * result.setup.projectile.radius * 1e3
         images.append(yarn_damage_map(result, out / "yarn_damage_zoom.png", zoom_mm=reach))
     return images
+
+
+def animation(result, frames: list, path: str | Path, fps: int = 8) -> Path:
+    """Animated GIF of the out-of-plane displacement (top view, last ply) over ``frames``, a list
+    of (time_s, node_displacement_m, quad_alive); eroded elements red."""
+    import imageio.v2 as imageio
+    from matplotlib.collections import PolyCollection
+
+    plt = _pyplot()
+    f = result.final
+    x_ref = f["node_reference_m"]
+    conn = f["quad_connectivity"]
+    last = int(f["quad_ply"].max())
+    sel = f["quad_ply"] == last
+    polys = x_ref[conn[sel]][:, :, :2] * 1e3
+    w_max = max(1e-6, max(float(np.abs(d[:, 2]).max()) for _, d, _ in frames) * 1e3)
+    images = []
+    for t, disp, alive in frames:
+        fig, ax = plt.subplots(figsize=(5.6, 4.8))
+        colour = disp[conn[sel]][:, :, 2].mean(axis=1) * 1e3
+        live = alive[sel].astype(bool)
+        pc = PolyCollection(polys[live], array=colour[live], cmap="viridis", edgecolors="none")
+        pc.set_clim(0.0, w_max)
+        ax.add_collection(pc)
+        if np.any(~live):
+            ax.add_collection(PolyCollection(polys[~live], facecolors="#d62728", edgecolors="none"))
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.set_xlabel("x, warp (mm)")
+        ax.set_ylabel("y, weft (mm)")
+        ax.set_title(f"ply {last + 1} at {t * 1e6:6.1f} us")
+        fig.colorbar(pc, ax=ax, label="out-of-plane displacement (mm)")
+        fig.tight_layout()
+        fig.canvas.draw()
+        images.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
+        plt.close(fig)
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.partial.gif")
+    imageio.mimsave(tmp, images, duration=1.0 / fps, loop=0)
+    os.replace(tmp, path)
+    return path

@@ -148,9 +148,10 @@ class RunResult:
 
 
 def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
-        threads: int | None = None, setup: Setup | None = None) -> RunResult:
+        threads: int | None = None, setup: Setup | None = None, on_frame=None) -> RunResult:
     """Run a validated scene; ``arch`` overrides solver.arch; ``setup`` is :func:`plan`'s result
-    when the caller already has it."""
+    when the caller already has it; ``on_frame(time_s, node_displacement_m (N, 3), quad_alive
+    (E,))`` is called output.frames times over the run (and at the end)."""
     scene = loaded.scene
     setup = setup or plan(scene)
     arch = arch or scene.solver.arch
@@ -176,18 +177,21 @@ def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
         c = scene.contact
         surface = SurfaceContact(model, contact_groups(setup.mesh), c.candidates_per_node, c.penalty_scale,
                                  c.friction, None if c.search_margin_mm is None else c.search_margin_mm * 1e-3)
-    runner = Runner(model, state, setup, scene, arch, surface)
+    runner = Runner(model, state, setup, scene, arch, surface, on_frame)
     return runner.run(loaded, progress=progress)
 
 
 class Runner:
     """The host-side run loop: steps in batches between outputs, records, decides, stops."""
 
-    def __init__(self, model, state, setup: Setup, scene: Scene, arch: str, surface=None):
+    def __init__(self, model, state, setup: Setup, scene: Scene, arch: str, surface=None, on_frame=None):
         from .integrator import Integrator
 
         self.model, self.state, self.setup, self.scene, self.arch = model, state, setup, scene, arch
         self.surface = surface
+        self.on_frame = on_frame
+        frames = scene.output.frames if on_frame is not None else 0
+        self.frame_times = [scene.solver.end_time_us * 1e-6 * k / frames for k in range(frames)] if frames else []
         self.integrator = Integrator(model, state, surface)
         self.tracker = OutcomeTracker()
         self.rows: list[dict] = []
@@ -214,6 +218,9 @@ class Runner:
                     self.integrator.step(want_energy=True)
                     row = self._record(t, fabric_probe)
                     next_out += interval
+                    if self.frame_times and t >= self.frame_times[0]:
+                        self.frame_times.pop(0)
+                        self._frame(t)
                     bar.update(t, self.state.step[None])
                     outcome = self._decide(row) if sv.early_stop else None
                     if outcome is not None:
@@ -226,6 +233,8 @@ class Runner:
                 t = float(self.state.time[None])
             self.integrator.sync()
         wall = wallclock.perf_counter() - started
+        if self.on_frame is not None:
+            self._frame(float(self.state.time[None]))
         if outcome is None:
             last = self.rows[-1]
             self.tracker.finish(last["time"], last["contact_nodes"] > 0, last["vel"][2],
@@ -312,6 +321,10 @@ class Runner:
         in_way = (live & self._attached & (np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1]) < reach)
                   & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_proj))
         return int(in_way.sum())
+
+    def _frame(self, t: float) -> None:
+        self.on_frame(t, self.state.node_disp.to_numpy().astype(np.float64),
+                      self.state.quad_alive.to_numpy().astype(np.int8))
 
     def _decide(self, row: dict):
         return self.tracker.update(row["time"], row["contact_nodes"] > 0, row["vel"][2],

@@ -96,3 +96,21 @@ def test_verify_writes_the_json_contract(tmp_path, capsys):
         assert c["passed"] is True
     assert "2 passed, 0 failed" in capsys.readouterr().out
     assert main(["verify", "--case", "no_such_case"]) == 2
+
+
+def test_frames_give_a_paraview_series_and_an_animation(tmp_path):
+    out = tmp_path / "frames"
+    status = main(["run", "--quiet", "--out", str(out), "--set", "output.frames=3", "--set", "output.images=true",
+                   "--set", "projectile.velocity_m_s=400"] + [a for o in TINY if not o.startswith("output.")
+                                                                for a in ("--set", o)])
+    assert status == 0
+    vtus = sorted((out / "frames").glob("frame_*.vtu"))
+    assert len(vtus) >= 2
+    index = (out / "series.pvd").read_text()
+    assert all(f"frames/{v.name}" in index for v in vtus)
+    assert (out / "animation.gif").stat().st_size > 0
+    assert not list(out.rglob(".*partial*"))
+    import meshio
+
+    last = meshio.read(vtus[-1])
+    assert last.points.shape[1] == 3 and "displacement_m" in last.point_data

@@ -217,6 +217,10 @@ class Output(Strict):
     """What a run writes besides result.h5."""
 
     images: bool = Field(default=True, description="write PNG images of the final state")
+    frames: int = Field(
+        default=0, ge=0, le=1000,
+        description="mesh frames over the run, written as a VTU series with a ParaView .pvd index and, "
+                    "with images, an animated GIF; 0 = the final state only")
 
 
 class Scene(Strict):
