@@ -1,0 +1,31 @@
+"""The shipped scenes: the default scene's calibrated single-ply regimes, the meso scene."""
+
+import pytest
+
+from taichifab import simulator
+from taichifab.config import load_config
+
+
+@pytest.mark.parametrize("velocity,perforated", [(50, False), (83, False), (147, True), (400, True)])
+def test_default_scene_reproduces_the_single_ply_regimes(velocity, perforated):
+    # checks.md: no perforation below about 83 m/s, perforation above about 147 m/s
+    r = simulator.run(load_config(None, [f"projectile.velocity_m_s={velocity}", "solver.end_time_us=250",
+                                         "output.images=false"]), progress=False)
+    s = r.summary
+    assert s["perforated"] is perforated, s
+    if not perforated:
+        assert s["residual_velocity_m_s"] <= 0.0
+    assert s["energy_balance_error"] < 0.02
+
+
+@pytest.mark.slow
+def test_meso_single_ply_is_perforated_at_250_m_s_with_broken_primary_yarns():
+    from pathlib import Path
+
+    scene = Path(__file__).parent.parent / "configs" / "single_ply_meso.yaml"
+    r = simulator.run(load_config(scene, ["output.images=false"]), progress=False)
+    s = r.summary
+    assert s["perforated"]
+    assert 0 < s["residual_velocity_m_s"] < 250
+    assert s["broken_yarns_per_ply"][0] >= 4
+    assert s["energy_balance_error"] < 0.01
