@@ -30,9 +30,11 @@ class State:
       accumulated; projectile_force_last (3,) N of the last completed step.
     Clock: time (f64) s; dt, dt_prev, dt_stable s; step; dt_ratio_max (fixed step / stable).
     Energy accounts, f64, J: part_kinetic, part_internal, part_hourglass (P parts: plies then
-      projectile); part_momentum (P, 3) momentum at t^n, kg m/s; contact_work (work done by contact forces on all bodies), friction_work
+      projectile; filled on energy steps only); part_momentum (P, 3) momentum at t^n, kg m/s;
+      contact_work (work done by contact forces on all bodies, cumulative), friction_work
       (estimated frictional dissipation), eroded_energy, external_work (by prescribed nodes).
-    Counters: contact_nodes (nodes in contact in the last step).
+    Counters: contact_nodes (node-segment contacts summed over the steps since the last output;
+      0 = no contact in that interval).
     """
 
     def __init__(self, model: Model):
