@@ -200,3 +200,41 @@ def animation(result, frames: list, path: str | Path, fps: int = 8) -> Path:
     imageio.mimsave(tmp, images, duration=1.0 / fps, loop=0)
     os.replace(tmp, path)
     return path
+
+
+def projectile_gallery(projectiles: dict, path: str | Path) -> Path:
+    """Shaded surface meshes of projectiles side by side: {name: (HexMesh, mass kg)}."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    plt = _pyplot()
+    n = len(projectiles)
+    cols = min(n, 4)
+    rows = -(-n // cols)
+    fig = plt.figure(figsize=(3.2 * cols, 3.4 * rows))
+    light = np.array([0.4, -0.6, 0.7])
+    light /= np.linalg.norm(light)
+    for k, (name, (mesh, mass)) in enumerate(projectiles.items()):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        faces = mesh.boundary_faces()
+        quads = mesh.nodes[faces] * 1e3
+        normal = np.cross(quads[:, 2] - quads[:, 0], quads[:, 3] - quads[:, 1])
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        shade = 0.35 + 0.65 * np.clip(normal @ light, 0.0, 1.0)
+        colours = np.column_stack([0.55 * shade, 0.62 * shade, 0.75 * shade, np.ones(len(shade))])
+        ax.add_collection3d(Poly3DCollection(quads, facecolors=colours, edgecolors=(0.1, 0.1, 0.1, 0.35),
+                                             linewidths=0.3))
+        lo, hi = mesh.nodes.min(axis=0) * 1e3, mesh.nodes.max(axis=0) * 1e3
+        span = float(np.max(hi - lo)) / 2
+        mid = (lo + hi) / 2
+        for axis, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid):
+            axis(c - span, c + span)
+        ax.set_box_aspect((1, 1, 1))
+        ax.view_init(elev=18, azim=-60)
+        ax.set_axis_off()
+        d = 2 * float(np.max(np.hypot(mesh.nodes[:, 0], mesh.nodes[:, 1]))) * 1e3
+        ax.set_title(f"{name}\n{d:.2f} mm, {mass * 1e3:.3g} g, {len(mesh.hexes)} hex", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
