@@ -489,6 +489,24 @@ for _v in (100.0, 200.0, 300.0):
     CASES[f"smith_kink_speed_{_v:.0f}"] = _kink
 
 
+def _projectile_mass_case(name: str):
+    def case(arch: str) -> CaseResult:
+        from .geometry.projectile_mesh import calibrated_density, standard_projectiles
+
+        mesh, target = standard_projectiles()[name]
+        mass, _, _ = mesh.mass_properties(calibrated_density(mesh, target))
+        return CaseResult(f"projectile_mass_{name}", target * 1e3, mass * 1e3, 1e-3, "g",
+                          f"{len(mesh.hexes)} hexahedra, density set from the mesh volume, "
+                          "mass by 2x2x2 Gauss quadrature")
+
+    return case
+
+
+for _name in ("sphere", "fsp_.22", "rcc_.22", "rcc_.30", "conical_.22", "conical_.30", "spherical_.22",
+              "spherical_.30"):
+    CASES[f"projectile_mass_{_name}"] = _projectile_mass_case(_name)
+
+
 def run_cases(arch: str = "cpu", only: list[str] | None = None) -> Report:
     from .errors import ConfigError
 
