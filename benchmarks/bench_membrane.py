@@ -53,7 +53,7 @@ def bench(arch: str, precision: str, assembly: str, elements: int, steps: int) -
         "assembly": (lambda: gather_forces(model, state)) if not f.scatter else None,
         "contact": lambda: analytic_contact(model, state, f.analytic_shape, True, f.has_erosion, shape.radius,
                                             shape.half_length, shape.fillet, 0.2, 0.1),
-        "integration": lambda: (update_nodes(model, state, False, True, False, f.has_erosion, f.scatter, 0),
+        "integration": lambda: (update_nodes(model, state, False, True, False, f.has_erosion, f.scatter, False, 0),
                                 advance_clock(model, state, False, True, shape.mass, model.projectile_part, 0)),
     }
     phases = {k: v for k, v in phases.items() if v is not None}

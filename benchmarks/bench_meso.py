@@ -62,7 +62,7 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
         "contact_forces": (lambda: (surface_contact_forces(model, state, sc, True, True),
                                     analytic_contact(model, state, f.analytic_shape, True, True, shape.radius,
                                                      shape.half_length, shape.fillet, 0.2, 0.1))) if contact else None,
-        "integration": lambda: (update_nodes(model, state, False, True, False, True, False, 0),
+        "integration": lambda: (update_nodes(model, state, False, True, False, True, False, True, 0),
                                 advance_clock(model, state, False, True, shape.mass, model.projectile_part, 0),
                                 track_travel(model, state, sc)),
     }

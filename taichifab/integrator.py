@@ -39,7 +39,7 @@ def next_time_step(model: ti.template(), state: ti.template(), fixed: ti.templat
 @ti.kernel
 def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(),
                  contact: ti.template(), prescribed: ti.template(), erosion: ti.template(),
-                 scatter: ti.template(), want_energy: ti.i32):
+                 scatter: ti.template(), positions: ti.template(), want_energy: ti.i32):
     """Central-difference update of every live node; kinetic energy and contact work."""
     dt_new = next_time_step(model, state, fixed)
     dt_old = state.dt_prev[None]
@@ -75,7 +75,10 @@ def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(
                 state.part_kinetic[i_p] += 0.5 * ti.f64(m) * ti.f64(v_now.norm_sqr())
                 state.part_momentum[i_p] += ti.f64(m) * ti.cast(v_now, ti.f64)
             state.node_vel[i_n] = v_new
-            state.node_disp[i_n] += v_new * dt_new
+            u_new = state.node_disp[i_n] + v_new * dt_new
+            state.node_disp[i_n] = u_new
+            if ti.static(positions):
+                state.node_pos[i_n] = model.node_ref[i_n] + u_new
         if ti.static(scatter):
             state.node_force_int[i_n] = ti.Vector([0.0, 0.0, 0.0])
         if ti.static(contact):
@@ -183,7 +186,8 @@ class Integrator:
         e = int(want_energy)
         sc = self.surface
         any_contact = f.has_contact or f.has_self_contact
-        update_nodes(m, s, f.fixed_time_step, any_contact, f.has_prescribed, f.has_erosion, f.scatter, e)
+        update_nodes(m, s, f.fixed_time_step, any_contact, f.has_prescribed, f.has_erosion, f.scatter,
+                     f.has_self_contact, e)
         self.launch_counts["update_nodes"] += 1
         if sc is not None:
             track_travel(m, s, sc)

@@ -22,7 +22,8 @@ class State:
       strains stay accurate); node_vel (N, 3) velocity at the last half step, m/s;
       node_force_int (N, 3) internal force, N; node_force_contact (N, 3) contact force, N;
       node_alive (N,) 1 while some element holds the node; node_live_elems (N,) live elements
-      on the node (erosion only); node_friction (N, 3) tangential friction force history, N.
+      on the node (erosion only); node_friction (N, 3) tangential friction force history, N;
+      node_pos (N, 3) current position X + u, m (single-surface contact only).
     Quads: quad_alive (E,); quad_force (4E, 3) per-corner forces for gather assembly, N;
       quad_failing (E,) failure criterion met this step; quad_fail_time (E,) s (-1 = intact);
       quad_strain_energy (E,) J, written on failure: the energy moved to the eroded account.
@@ -53,6 +54,10 @@ class State:
         self.quad_fail_time = ti.field(ti.f32, shape=e) if f.has_erosion else None
         self.quad_strain_energy = ti.field(ti.f64, shape=e) if f.has_erosion else None
         self.node_live_elems = ti.field(ti.i32, shape=n) if f.has_erosion else None
+        # current positions, kept only for the single-surface contact (read many times per step)
+        self.node_pos = ti.Vector.field(3, real, shape=n, layout=aos) if f.has_self_contact else None
+        if f.has_self_contact:
+            backend.load(self.node_pos, model.mesh.node_position)
         self.node_friction = (ti.Vector.field(3, real, shape=n, layout=aos)
                               if f.has_contact and f.has_friction else None)
         self.projectile_pos = ti.Vector.field(3, ti.f64, shape=())

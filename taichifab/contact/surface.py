@@ -106,7 +106,7 @@ def _hash(c, table_size):
 
 @ti.func
 def _position(model, state, i_n):
-    return model.node_ref[i_n] + state.node_disp[i_n]
+    return state.node_pos[i_n]  # x = X + u, kept by the integrator for the contact kernels
 
 
 @ti.kernel
