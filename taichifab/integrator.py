@@ -160,7 +160,7 @@ class Integrator:
                 gather_forces(m, s)
                 self.launch_counts["gather_forces"] += 1
             if m.hinges is not None and m.hinges.count:
-                hinge_forces(m, s, m.hinges, f.has_erosion, e)
+                hinge_forces(m, s, m.hinges, f.has_erosion, f.has_self_contact, e)
                 gather_hinge_forces(m, s, m.hinges)
                 self.launch_counts["hinge_forces"] += 1
         sc = self.surface

@@ -441,7 +441,7 @@ def patch_test_residual(formulation: str, arch: str = "cpu", precision: str = "f
     gather_forces(model, state)
     from .elements.hinge import gather_hinge_forces, hinge_forces
 
-    hinge_forces(model, state, model.hinges, False, 0)
+    hinge_forces(model, state, model.hinges, False, False, 0)
     gather_hinge_forces(model, state, model.hinges)
     f = state.node_force_int.to_numpy()
     return float(np.abs(f[interior]).max() / np.abs(f).max())

@@ -35,7 +35,7 @@ def _hinge_energy_and_forces(mesh, disp):
     backend.load(state.node_disp, disp)
     state.node_force_int.fill(0.0)
     state.part_internal.fill(0.0)
-    hinge_forces(model, state, model.hinges, False, 1)
+    hinge_forces(model, state, model.hinges, False, False, 1)
     gather_hinge_forces(model, state, model.hinges)
     return float(state.part_internal[0]), state.node_force_int.to_numpy(), model
 

@@ -29,9 +29,19 @@ def _quad_forces(g_big_n, d1, d2):
     return -g2, -g3, g2, g3
 
 
+@ti.func
+def _x(model, state, i_n, positions: ti.template()):
+    x = ti.Vector([0.0, 0.0, 0.0])
+    if ti.static(positions):
+        x = state.node_pos[i_n]
+    else:
+        x = model.node_ref[i_n] + state.node_disp[i_n]
+    return x
+
+
 @ti.kernel
 def hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template(), erosion: ti.template(),
-                 want_energy: ti.i32):
+                 positions: ti.template(), want_energy: ti.i32):
     """Bending forces and energy of every live hinge."""
     for i_h in range(hinges.count):
         qa = hinges.quads[i_h][0]
@@ -45,14 +55,14 @@ def hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template
         if live:
             ca = model.quad_conn[qa]
             cb = model.quad_conn[qb]
-            xa0 = model.node_ref[ca[0]] + state.node_disp[ca[0]]
-            xa1 = model.node_ref[ca[1]] + state.node_disp[ca[1]]
-            xa2 = model.node_ref[ca[2]] + state.node_disp[ca[2]]
-            xa3 = model.node_ref[ca[3]] + state.node_disp[ca[3]]
-            xb0 = model.node_ref[cb[0]] + state.node_disp[cb[0]]
-            xb1 = model.node_ref[cb[1]] + state.node_disp[cb[1]]
-            xb2 = model.node_ref[cb[2]] + state.node_disp[cb[2]]
-            xb3 = model.node_ref[cb[3]] + state.node_disp[cb[3]]
+            xa0 = _x(model, state, ca[0], positions)
+            xa1 = _x(model, state, ca[1], positions)
+            xa2 = _x(model, state, ca[2], positions)
+            xa3 = _x(model, state, ca[3], positions)
+            xb0 = _x(model, state, cb[0], positions)
+            xb1 = _x(model, state, cb[1], positions)
+            xb2 = _x(model, state, cb[2], positions)
+            xb3 = _x(model, state, cb[3], positions)
             da1 = xa2 - xa0
             da2 = xa3 - xa1
             db1 = xb2 - xb0
@@ -63,7 +73,7 @@ def hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template
             n2 = big_nb.normalized()
             i0 = hinges.edge[i_h][0]
             i1 = hinges.edge[i_h][1]
-            ev = (model.node_ref[i1] + state.node_disp[i1]) - (model.node_ref[i0] + state.node_disp[i0])
+            ev = _x(model, state, i1, positions) - _x(model, state, i0, positions)
             elen = ev.norm()
             ehat = ev / elen
             c = n1.dot(n2)
