@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from phases import time_phases
 
 
 def bench(arch: str, precision: str, assembly: str, elements: int, steps: int) -> dict:
@@ -60,14 +61,8 @@ def bench(arch: str, precision: str, assembly: str, elements: int, steps: int) -
     for fn in phases.values():  # compile
         fn()
     ti.sync()
-    totals = dict.fromkeys(phases, 0.0)
     t_all = time.perf_counter()
-    for _ in range(steps):
-        for name, fn in phases.items():
-            t0 = time.perf_counter()
-            fn()
-            ti.sync()
-            totals[name] += time.perf_counter() - t0
+    totals = time_phases(phases, steps, ti.sync)
     wall = time.perf_counter() - t_all
     n = model.quad_count
     # the whole step without the per-phase syncs

@@ -14,6 +14,8 @@ import platform
 import time
 from pathlib import Path
 
+from phases import time_phases
+
 
 def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formulation="one_point"):
     from taichifab import backend
@@ -76,13 +78,7 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
         build()
     ti.sync()
     build_s = (time.perf_counter() - t0) / 5
-    totals = dict.fromkeys(phases, 0.0)
-    for _ in range(steps):
-        for name, fn in phases.items():
-            t0 = time.perf_counter()
-            fn()
-            ti.sync()
-            totals[name] += time.perf_counter() - t0
+    totals = time_phases(phases, steps, ti.sync)
     if int(sc.overflow[None]):
         raise RuntimeError(f"candidate list overflow (capacity {sc.capacity}): the timing would be wrong")
     n = model.quad_count

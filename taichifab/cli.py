@@ -75,10 +75,12 @@ def _run(args) -> int:
     if loaded.scene.output.frames:
         series = io.MeshSeries(out, setup.mesh)
 
-        def on_frame(t, disp, alive):
+        def record_frame(t, disp, alive):
             series.add(t, disp, alive)
             if want_images:
                 frames.append((t, disp, alive))
+
+        on_frame = record_frame
 
     result = simulator.run(loaded, arch=args.arch, progress=not args.quiet, setup=setup, on_frame=on_frame)
     path = io.write_result(out, result)

@@ -17,13 +17,38 @@ def _pyplot():
     return plt
 
 
+def _displacement_collections(ax, polys, colour_mm, live, w_max):
+    """Live elements coloured by out-of-plane displacement (mm), eroded ones red; returns the
+    coloured collection (for a colour bar)."""
+    from matplotlib.collections import PolyCollection
+
+    pc = PolyCollection(polys[live], array=colour_mm[live], cmap="viridis", edgecolors="none")
+    pc.set_clim(0.0, w_max)
+    ax.add_collection(pc)
+    if np.any(~live):
+        ax.add_collection(PolyCollection(polys[~live], facecolors="#d62728", edgecolors="none"))
+    return pc
+
+
+def _plan_view(ax):
+    ax.autoscale_view()
+    ax.set_aspect("equal")
+    ax.set_xlabel("x, warp (mm)")
+    ax.set_ylabel("y, weft (mm)")
+
+
+def _save(fig, plt, path, dpi=110) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def displacement_map(result, path: str | Path, plies: list[int] | None = None) -> Path:
     """Top view of plies (reference in-plane positions) coloured by out-of-plane displacement.
 
     Eroded elements are drawn red; the clamp aperture dashed. Default: first and last ply.
     """
-    from matplotlib.collections import PolyCollection
-
     plt = _pyplot()
     f = result.final
     n_ply = int(f["node_ply"].max()) + 1
@@ -43,25 +68,15 @@ def displacement_map(result, path: str | Path, plies: list[int] | None = None) -
         polys = x_ref[conn[sel]][:, :, :2] * 1e3
         colour = w[conn[sel]].mean(axis=1)
         live = alive[sel]
-        pc = PolyCollection(polys[live], array=colour[live], cmap="viridis", edgecolors="none")
-        pc.set_clim(0.0, w_max)
-        ax.add_collection(pc)
-        if np.any(~live):
-            ax.add_collection(PolyCollection(polys[~live], facecolors="#d62728", edgecolors="none"))
+        pc = _displacement_collections(ax, polys, colour, live, w_max)
         if clamp.kind == "circular":
             ax.add_patch(plt.Circle((0, 0), 0.5 * clamp.diameter_mm, fill=False, ls="--", color="0.4"))
-        ax.autoscale_view()
-        ax.set_aspect("equal")
-        ax.set_xlabel("x, warp (mm)")
-        ax.set_ylabel("y, weft (mm)")
+        _plan_view(ax)
         ax.set_title(f"ply {k + 1}: {int(np.sum(~live))} eroded elements (red)")
     fig.colorbar(pc, ax=axes[0].tolist(), label="out-of-plane displacement (mm)", shrink=0.85)
     fig.suptitle(f"{scene.name}: {s['impact_velocity_m_s']:.0f} m/s -> {s['residual_velocity_m_s']:.0f} m/s, "
                  f"{s['outcome']}, state at {s['decision_time_s'] * 1e6:.1f} us", fontsize=10)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, path)
 
 
 def history_plot(result, path: str | Path) -> Path:
@@ -92,10 +107,7 @@ def history_plot(result, path: str | Path) -> Path:
     ax3.set_ylabel("deflection on the shot line (mm, frozen once eroded)", color="C3")
     ax2.set_title("projectile and impact point")
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, path)
 
 
 def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zoom_mm: float | None = None) -> Path:
@@ -129,13 +141,10 @@ def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zo
         x_now = x_ref + f["node_displacement_m"]
         polys = x_now[conn[order]][:, :, :2] * 1e3
         ax.add_collection(PolyCollection(polys, facecolors=list(colours), edgecolors="none"))
-        ax.autoscale_view()
+        _plan_view(ax)
         if zoom_mm:
             ax.set_xlim(-zoom_mm, zoom_mm)
             ax.set_ylim(-zoom_mm, zoom_mm)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x, warp (mm)")
-        ax.set_ylabel("y, weft (mm)")
         ax.set_title(f"ply {k + 1}: {int(np.sum(~alive[sel]))} eroded elements, {len(broken)} broken yarns")
     fig.legend(handles=[Patch(color="#6baed6", label="warp"), Patch(color="#fdae6b", label="weft"),
                         Patch(color="#e377c2", label="broken yarn")],
@@ -144,10 +153,7 @@ def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zo
     s = result.summary
     fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s -> "
                  f"{s['residual_velocity_m_s']:.0f} m/s, {s['outcome']}", fontsize=10)
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, path, dpi=120)
 
 
 def write_images(out_dir: str | Path, result) -> list[Path]:
@@ -165,7 +171,6 @@ def animation(result, frames: list, path: str | Path, fps: int = 8) -> Path:
     """Animated GIF of the out-of-plane displacement (top view, last ply) over ``frames``, a list
     of (time_s, node_displacement_m, quad_alive); eroded elements red."""
     import imageio.v2 as imageio
-    from matplotlib.collections import PolyCollection
 
     plt = _pyplot()
     f = result.final
@@ -180,15 +185,8 @@ def animation(result, frames: list, path: str | Path, fps: int = 8) -> Path:
         fig, ax = plt.subplots(figsize=(5.6, 4.8))
         colour = disp[conn[sel]][:, :, 2].mean(axis=1) * 1e3
         live = alive[sel].astype(bool)
-        pc = PolyCollection(polys[live], array=colour[live], cmap="viridis", edgecolors="none")
-        pc.set_clim(0.0, w_max)
-        ax.add_collection(pc)
-        if np.any(~live):
-            ax.add_collection(PolyCollection(polys[~live], facecolors="#d62728", edgecolors="none"))
-        ax.autoscale_view()
-        ax.set_aspect("equal")
-        ax.set_xlabel("x, warp (mm)")
-        ax.set_ylabel("y, weft (mm)")
+        pc = _displacement_collections(ax, polys, colour, live, w_max)
+        _plan_view(ax)
         ax.set_title(f"ply {last + 1} at {t * 1e6:6.1f} us")
         fig.colorbar(pc, ax=ax, label="out-of-plane displacement (mm)")
         fig.tight_layout()
@@ -234,7 +232,4 @@ def projectile_gallery(projectiles: dict, path: str | Path) -> Path:
         d = 2 * float(np.max(np.hypot(mesh.nodes[:, 0], mesh.nodes[:, 1]))) * 1e3
         ax.set_title(f"{name}\n{d:.2f} mm, {mass * 1e3:.3g} g, {len(mesh.hexes)} hex", fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, plt, path)

@@ -134,3 +134,37 @@ def test_fully_integrated_quad_has_no_hourglass_mode():
     _, energy_one, hg_one, _, _ = _forces(mesh, disp, hourglass=0.0)
     assert energy_one == pytest.approx(0.0, abs=1e-25) and hg_one == 0.0  # one point: a zero-energy mode
     assert energy_full > 0.0  # 2 x 2 Gauss: the checkerboard is strained
+
+
+def test_crimp_toe_and_tension_only_options_stay_conservative():
+    """The optional dry-weave responses (crimp toe, no compression) are still an energy: the
+    forces are its gradient through the toe, past it and in compression."""
+    import dataclasses
+
+    material = dataclasses.replace(MEMBRANE, nu12=0.0, toe_strain=0.01, compression_ratio=0.0)
+    mesh = _patch()
+    X = mesh.node_position
+    for ex in (0.004, 0.02, -0.003):  # inside the toe, past it, in compression
+        disp = np.column_stack([ex * X[:, 0], np.zeros(len(X)), np.zeros(len(X))])
+        disp += np.random.default_rng(2).normal(scale=1e-7, size=disp.shape)
+        f, e, h, _, _ = _forces(mesh, disp, material=material)
+        step = 1e-10
+        for i_n, k in [(5, 0), (9, 1)]:
+            plus, minus = disp.copy(), disp.copy()
+            plus[i_n, k] += step
+            minus[i_n, k] -= step
+            _, ep, hp, _, _ = _forces(mesh, plus, material=material)
+            _, em, hm, _, _ = _forces(mesh, minus, material=material)
+            numeric = -((ep + hp) - (em + hm)) / (2 * step)
+            assert f[i_n, k] == pytest.approx(numeric, rel=1e-4, abs=1e-6 * max(np.abs(f).max(), 1e-12))
+    # closed form past the toe: stress E (eps - toe / 2), energy E (toe^2 / 6 + ...)
+    ex = 0.02
+    disp = np.column_stack([ex * X[:, 0], np.zeros(len(X)), np.zeros(len(X))])
+    _, e, _, _, _ = _forces(mesh, disp, material=material)
+    t = material.toe_strain
+    w = material.E11 * (t * t / 6 + 0.5 * (ex * ex - t * t) - 0.5 * t * (ex - t))
+    assert e == pytest.approx(w * 0.003**2 * material.thickness, rel=1e-9)
+    # tension only: a uniform compression stores nothing
+    disp = np.column_stack([-0.01 * X[:, 0], np.zeros(len(X)), np.zeros(len(X))])
+    _, e, _, _, _ = _forces(mesh, disp, material=material)
+    assert e == pytest.approx(0.0, abs=1e-15)

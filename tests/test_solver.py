@@ -137,3 +137,4 @@ def test_two_macro_plies_touch_through_the_surface_contact():
     # the back ply moves: the front ply pushed it through the ply-ply contact
     assert h["energy/ply_2/kinetic_J"].max() > 0.0
     assert "energy/ply_2/internal_J" in h
+
