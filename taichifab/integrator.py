@@ -2,10 +2,10 @@
 
 One step at time t^n (positions x^n, velocities v^{n-1/2}):
   element forces and stable step at x^n -> erosion -> gather -> bending hinges ->
-  single-surface contact (broad phase rebuilt when nodes moved half its margin) ->
-  rigid-projectile contact ->
+  solid (projectile) hexahedra -> single-surface contact (broad phase rebuilt when nodes moved
+  half its margin; a meshed projectile's faces are segments in it) -> analytic-projectile contact ->
   v^{n+1/2} = v^{n-1/2} + a^n (dt^{n-1/2} + dt^{n+1/2}) / 2,  x^{n+1} = x^n + dt^{n+1/2} v^{n+1/2}
-  -> projectile and clock.
+  -> rigid meshed projectile (rigid_body.py) -> analytic projectile and clock.
 dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step). Energies are evaluated at
 t^n: kinetic with v^n = v^{n-1/2} + a^n dt^{n-1/2} / 2; work of contact forces over
 [t^{n-1/2}, t^{n+1/2}] as f^n . (v^{n-1/2} dt^{n-1/2} + v^{n+1/2} dt^{n+1/2}) / 2
@@ -22,7 +22,10 @@ from .contact.surface import (fill_buckets, gather_candidates, hash_segments, pr
 from .elements.assembly import gather_forces
 from .elements.hinge import gather_hinge_forces, hinge_forces
 from .elements.membrane import membrane_forces, membrane_forces_full
+from .elements.hexahedron import hex_forces
 from .erosion import erode_elements
+from .probes import solid_resultants
+from .rigid_body import rigid_body_step
 from .geometry.mesh import BoundaryKind
 from .model import Model
 from .state import HUGE_TIME_STEP, State
@@ -44,7 +47,7 @@ def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(
     dt_new = next_time_step(model, state, fixed)
     dt_old = state.dt_prev[None]
     dt_avg = 0.5 * (dt_old + dt_new)
-    for i_n in range(model.node_count):
+    for i_n in range(model.moving_node_count):
         live = True
         if ti.static(erosion):
             live = state.node_alive[i_n] != 0
@@ -163,6 +166,9 @@ class Integrator:
                 hinge_forces(m, s, m.hinges, f.has_erosion, f.has_self_contact, e)
                 gather_hinge_forces(m, s, m.hinges)
                 self.launch_counts["hinge_forces"] += 1
+        if m.hexes is not None:
+            hex_forces(m, s, m.hexes, e)
+            self.launch_counts["hex_forces"] += 1
         sc = self.surface
         if sc is not None:
             if sc.needs_rebuild():
@@ -186,9 +192,14 @@ class Integrator:
         e = int(want_energy)
         sc = self.surface
         any_contact = f.has_contact or f.has_self_contact
+        if e and m.hexes is not None:  # the elastic projectile's centre of mass, velocity and contact force
+            solid_resultants(m, s)
         update_nodes(m, s, f.fixed_time_step, any_contact, f.has_prescribed, f.has_erosion, f.scatter,
                      f.has_self_contact, e)
         self.launch_counts["update_nodes"] += 1
+        if m.rigid_body is not None:
+            rigid_body_step(m, s, m.rigid_body, f.fixed_time_step, f.has_self_contact, e)
+            self.launch_counts["rigid_body_step"] += 1
         if sc is not None:
             track_travel(m, s, sc)
         advance_clock(m, s, f.fixed_time_step, f.projectile_kind == "analytic_rigid",
@@ -204,5 +215,6 @@ class Integrator:
         kernels = dict(membrane_forces=membrane_forces, erode_elements=erode_elements,
                        gather_forces=gather_forces, analytic_contact=analytic_contact,
                        update_nodes=update_nodes, advance_clock=advance_clock,
-                       surface_contact_forces=surface_contact_forces, gather_candidates=gather_candidates)
+                       surface_contact_forces=surface_contact_forces, gather_candidates=gather_candidates,
+                       hex_forces=hex_forces, rigid_body_step=rigid_body_step)
         return {name: len(k._primal.compiled_kernels) for name, k in kernels.items()}

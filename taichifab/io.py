@@ -9,7 +9,7 @@ result.h5 layout (SI units, names carry units):
          energy_balance_error, element_count, node_count, notes
   /history/time_s (n,)
   /history/projectile/{position_m, velocity_m_s, contact_force_N} (n, 3)
-  /history/energy/{ply_k, projectile}/{kinetic_J, internal_J} (n,), ply_k/hourglass_J
+  /history/energy/{ply_k, projectile}/{kinetic_J, internal_J, hourglass_J} (n,)
   /history/energy/{total_J, initial_J, hourglass_J, contact_J, friction_J, eroded_J,
                    external_work_J, balance_error} (n,)
   /history/impact_point/ply_k/displacement_m (n,) out-of-plane displacement on the shot line
@@ -19,6 +19,8 @@ result.h5 layout (SI units, names carry units):
   eroded_count and, for yarn-level plies, broken_yarns with the dataset broken_yarn_ids
   /final/{node_reference_m, node_displacement_m, node_alive, node_ply, node_boundary,
           quad_connectivity, quad_ply, quad_alive}
+  /final/projectile/{node_reference_m, node_displacement_m, hexahedra} for a meshed projectile
+  attrs projectile (label), projectile_kind (analytic_rigid, mesh_rigid, mesh_elastic)
   /model attrs: material_* (the ply material, SI) and feature_* (the feature record)
 """
 
@@ -63,6 +65,8 @@ def write_result(out_dir: str | Path, result) -> Path:
         a["energy_balance_error"] = s["energy_balance_error"]
         a["element_count"] = s["element_count"]
         a["node_count"] = s["node_count"]
+        a["projectile"] = s.get("projectile", "")
+        a["projectile_kind"] = s.get("projectile_kind", "")
         a["max_deflection_m"] = s["max_deflection_m"]
         a["notes"] = json.dumps(result.notes)
         hist = h5.create_group("history")
@@ -82,6 +86,9 @@ def write_result(out_dir: str | Path, result) -> Path:
         for name in ("node_reference_m", "node_displacement_m", "node_alive", "node_ply", "node_boundary",
                      "quad_connectivity", "quad_ply", "quad_alive"):
             fin.create_dataset(name, data=result.final[name], compression="gzip", compression_opts=4)
+        for name in ("projectile/node_reference_m", "projectile/node_displacement_m", "projectile/hexahedra"):
+            if name in result.final:
+                fin.create_dataset(name, data=result.final[name], compression="gzip", compression_opts=4)
         mdl = h5.create_group("model")
         for key, value in asdict(result.setup.material).items():
             mdl.attrs[f"material_{key}"] = "none" if value is None else value

@@ -49,20 +49,30 @@ class Model:
       mat_toe_strain crimp toe, -; mat_compression_ratio stiffness fraction in compression, -.
     Bending (meso yarns): hinges, an elements.hinge.Hinges container (None without bending).
     Projectile (analytic rigid): projectile_shape RigidShape (Python), projectile_mass kg.
+    Projectile (meshed, geometry.projectile.SolidProjectile): its nodes follow the fabric's in the
+      node arrays (fabric_node_count onwards; node_ply = projectile_part, half thickness 0);
+      hexes, an elements.hexahedron.Hexahedra container (elastic), or rigid_body, a
+      rigid_body.RigidBody (rigid); solid_faces (F, 4) its surface for the contact.
+      moving_node_count: nodes the central-difference update moves (a rigid body places its own).
     Solver constants: time_step_safety -, fixed_time_step s (0 = computed), contact params.
     """
 
     def __init__(self, mesh: FabricMesh, materials: list[MembraneProps], quad_material: np.ndarray,
                  features: Features, hourglass_coefficient: float, projectile: RigidShape | None,
                  contact: ContactParams | None, time_step_safety: float, fixed_time_step: float | None,
-                 bending_scale: float = 1.0):
+                 bending_scale: float = 1.0, solid=None):
         real = backend.real
         self.features = features
-        self.node_count = mesh.node_count
+        self.fabric_node_count = mesh.node_count
+        solid_nodes = solid.mesh.nodes if solid is not None else np.zeros((0, 3))
+        self.node_count = mesh.node_count + len(solid_nodes)
         self.quad_count = mesh.quad_count
         self.ply_count = mesh.ply_count
-        self.part_count = self.ply_count + (1 if projectile is not None else 0)
-        self.projectile_part = self.ply_count if projectile is not None else -1
+        has_projectile = projectile is not None or solid is not None
+        self.part_count = self.ply_count + (1 if has_projectile else 0)
+        self.projectile_part = self.ply_count if has_projectile else -1
+        self.solid = solid
+        self.moving_node_count = self.node_count if solid is None or not solid.rigid else mesh.node_count
         self.material_count = len(materials)
         self.materials = list(materials)
         self.mesh = mesh
@@ -71,9 +81,12 @@ class Model:
         self.time_step_safety = float(time_step_safety)
         self.fixed_time_step = float(fixed_time_step or 0.0)
 
-        ref = quad_reference(mesh.node_position, mesh.quad_conn, mesh.quad_axis)
+        e = mesh.quad_count
+        ref = quad_reference(mesh.node_position, mesh.quad_conn, mesh.quad_axis) if e else None
+        area = ref.area if ref is not None else np.zeros(0)
         density = np.array([materials[m].density for m in quad_material])
         modulus = np.array([max(materials[m].E11, materials[m].E22) for m in quad_material])
+        fabric_n = mesh.node_count
         if mesh.node_thickness is not None:
             # variable nodal thickness (yarn elements): the one-point element carries the mean of
             # its nodal thicknesses, and its mass is lumped in equal quarters like its force, so
@@ -82,29 +95,44 @@ class Model:
             node_thickness = mesh.node_thickness
         else:
             thickness = np.array([materials[m].thickness for m in quad_material])
-            node_thickness = np.zeros(self.node_count)
+            node_thickness = np.zeros(fabric_n)
             np.maximum.at(node_thickness, mesh.quad_conn.ravel(), np.repeat(thickness, 4))
-        self.node_mass_np = lumped_mass(mesh.node_count, mesh.quad_conn, density * thickness * ref.area)
+        fabric_mass = lumped_mass(fabric_n, mesh.quad_conn, density * thickness * area)
         if mesh.node_contact_thickness is not None:
             node_thickness = mesh.node_contact_thickness
-        self.quad_area_np = ref.area
-        self.quad_mass_np = density * thickness * ref.area
+        self.quad_area_np = area
+        self.quad_mass_np = density * thickness * area
 
-        n, e, m = self.node_count, self.quad_count, self.material_count
+        # the meshed projectile's nodes follow the fabric's: free, no contact thickness
+        solid_mass = np.zeros(len(solid_nodes))
+        if solid is not None:
+            from .elements.hex_reference import hex_reference, lumped_hex_mass
+
+            self.hex_reference = hex_reference(solid.mesh.nodes, solid.mesh.hexes)
+            solid_mass = lumped_hex_mass(len(solid_nodes), solid.mesh.hexes, solid.density * self.hex_reference.volume)
+        self.node_ref_np = np.concatenate([mesh.node_position, solid_nodes])
+        self.node_mass_np = np.concatenate([fabric_mass, solid_mass])
+        node_boundary = np.concatenate([mesh.node_boundary, np.full(len(solid_nodes), BoundaryKind.FREE)])
+        node_ply = np.concatenate([mesh.node_ply, np.full(len(solid_nodes), self.projectile_part)])
+        self.node_half_thickness_np = 0.5 * np.concatenate([node_thickness, np.zeros(len(solid_nodes))])
+        self.node_boundary_np = node_boundary
+
+        n, m = self.node_count, self.material_count
+        ea = max(e, 1)  # Taichi fields cannot be empty: a projectile-only model keeps one unused slot
         aos = ti.Layout.AOS
         self.node_ref = ti.Vector.field(3, real, shape=n, layout=aos)
         self.node_mass = ti.field(real, shape=n)
         self.node_boundary = ti.field(ti.i8, shape=n)
         self.node_ply = ti.field(ti.i32, shape=n)
         self.node_half_thickness = ti.field(real, shape=n)
-        self.quad_conn = ti.Vector.field(4, ti.i32, shape=e, layout=aos)
-        self.quad_frame = ti.Matrix.field(3, 2, real, shape=e, layout=aos)
-        self.quad_dndx = ti.Matrix.field(4, 2, real, shape=e, layout=aos)
-        self.quad_gamma = ti.Vector.field(4, real, shape=e, layout=aos)
-        self.quad_volume = ti.field(real, shape=e)
-        self.quad_hg_stiffness = ti.field(real, shape=e)
-        self.quad_material = ti.field(ti.i32, shape=e)
-        self.quad_ply = ti.field(ti.i32, shape=e)
+        self.quad_conn = ti.Vector.field(4, ti.i32, shape=ea, layout=aos)
+        self.quad_frame = ti.Matrix.field(3, 2, real, shape=ea, layout=aos)
+        self.quad_dndx = ti.Matrix.field(4, 2, real, shape=ea, layout=aos)
+        self.quad_gamma = ti.Vector.field(4, real, shape=ea, layout=aos)
+        self.quad_volume = ti.field(real, shape=ea)
+        self.quad_hg_stiffness = ti.field(real, shape=ea)
+        self.quad_material = ti.field(ti.i32, shape=ea)
+        self.quad_ply = ti.field(ti.i32, shape=ea)
         self.mat_E11 = ti.field(real, shape=m)
         self.mat_E22 = ti.field(real, shape=m)
         self.mat_G12 = ti.field(real, shape=m)
@@ -114,21 +142,21 @@ class Model:
         self.mat_toe_strain = ti.field(real, shape=m)
         self.mat_compression_ratio = ti.field(real, shape=m)
 
-        backend.load(self.node_ref, mesh.node_position)
+        backend.load(self.node_ref, self.node_ref_np)
         backend.load(self.node_mass, self.node_mass_np)
-        backend.load(self.node_boundary, mesh.node_boundary.astype(np.int8))
-        backend.load(self.node_ply, mesh.node_ply.astype(np.int32))
-        self.node_half_thickness_np = 0.5 * node_thickness
+        backend.load(self.node_boundary, node_boundary.astype(np.int8))
+        backend.load(self.node_ply, node_ply.astype(np.int32))
         backend.load(self.node_half_thickness, self.node_half_thickness_np)
-        backend.load(self.quad_conn, mesh.quad_conn.astype(np.int32))
-        backend.load(self.quad_frame, ref.frame)
-        backend.load(self.quad_dndx, ref.dndx)
-        backend.load(self.quad_gamma, ref.gamma)
-        backend.load(self.quad_volume, ref.area * thickness)
-        backend.load(self.quad_hg_stiffness, 
-            hourglass_stiffness(hourglass_coefficient, modulus, thickness, ref.area, ref.dndx))
-        backend.load(self.quad_material, quad_material.astype(np.int32))
-        backend.load(self.quad_ply, mesh.quad_ply.astype(np.int32))
+        if e:
+            backend.load(self.quad_conn, mesh.quad_conn.astype(np.int32))
+            backend.load(self.quad_frame, ref.frame)
+            backend.load(self.quad_dndx, ref.dndx)
+            backend.load(self.quad_gamma, ref.gamma)
+            backend.load(self.quad_volume, ref.area * thickness)
+            backend.load(self.quad_hg_stiffness,
+                         hourglass_stiffness(hourglass_coefficient, modulus, thickness, ref.area, ref.dndx))
+            backend.load(self.quad_material, quad_material.astype(np.int32))
+            backend.load(self.quad_ply, mesh.quad_ply.astype(np.int32))
         backend.load(self.mat_E11, np.array([p.E11 for p in materials]))
         backend.load(self.mat_E22, np.array([p.E22 for p in materials]))
         backend.load(self.mat_G12, np.array([p.G12 for p in materials]))
@@ -150,15 +178,33 @@ class Model:
             backend.load(self.quad_area, ref.area)
         if features.has_prescribed:
             self.node_prescribed_velocity = ti.Vector.field(3, real, shape=n, layout=aos)
-            backend.load(self.node_prescribed_velocity, mesh.node_prescribed_velocity)
+            backend.load(self.node_prescribed_velocity,
+                         np.concatenate([mesh.node_prescribed_velocity, np.zeros_like(solid_nodes)]))
         if not features.scatter:
-            start, code = node_element_incidence(n, mesh.quad_conn)
-            self.node_elem_start = ti.field(ti.i32, shape=n + 1)
+            start, code = node_element_incidence(mesh.node_count, mesh.quad_conn)
+            self.node_elem_start = ti.field(ti.i32, shape=mesh.node_count + 1)
             self.node_elem_code = ti.field(ti.i32, shape=max(1, code.size))
             backend.load(self.node_elem_start, start)
             backend.load(self.node_elem_code, code if code.size else np.zeros(1, np.int32))
         if projectile is not None:
             self.projectile_mass = float(projectile.mass)
+        self.hexes = None
+        self.rigid_body = None
+        self.solid_faces = solid.faces + mesh.node_count if solid is not None else np.zeros((0, 4), np.int64)
+        if solid is not None:
+            from .elements.hex_reference import lame
+
+            lam, mu = lame(solid.E, solid.nu)
+            self.projectile_mass = float(solid.mass)
+            if solid.rigid:
+                from .rigid_body import RigidBody
+
+                self.rigid_body = RigidBody(solid.mass, solid.inertia, solid.mesh.nodes - solid.centre)
+            else:
+                from .elements.hexahedron import Hexahedra
+
+                self.hexes = Hexahedra(solid.mesh.hexes + mesh.node_count, self.hex_reference, lam, mu,
+                                       solid.density, hourglass_coefficient)
         self.hinges = None
         if features.has_bending:
             from .elements.hinge import Hinges
@@ -181,18 +227,18 @@ class Model:
 
     def total_fabric_mass(self) -> float:
         """Mass of all plies, kg (clamped nodes included)."""
-        return float(self.node_mass_np.sum())
+        return float(self.node_mass_np[:self.fabric_node_count].sum())
 
 
 def build_model(mesh: FabricMesh, materials: list[MembraneProps], features: Features, *,
                 quad_material: np.ndarray | None = None, hourglass_coefficient: float = 0.05,
                 projectile: RigidShape | None = None, contact: ContactParams | None = None,
                 time_step_safety: float = 0.9, fixed_time_step: float | None = None,
-                bending_scale: float = 1.0) -> Model:
+                bending_scale: float = 1.0, solid=None) -> Model:
     """Build the static model; Taichi must already be initialised (``backend.init``)."""
     if quad_material is None:
         quad_material = np.zeros(mesh.quad_count, dtype=np.int32)
     if features.has_prescribed and not np.any(mesh.node_boundary == BoundaryKind.PRESCRIBED):
         raise ValueError("features.has_prescribed but the mesh has no prescribed nodes")
     return Model(mesh, materials, quad_material, features, hourglass_coefficient, projectile,
-                 contact, time_step_safety, fixed_time_step, bending_scale)
+                 contact, time_step_safety, fixed_time_step, bending_scale, solid)

@@ -19,7 +19,7 @@ def fabric_probe(model: ti.template(), state: ti.template(), erosion: ti.templat
     centre = state.projectile_pos[None]
     v_proj = state.projectile_vel[None][2]
     reach = radius + 1e-3
-    for i_n in range(model.node_count):
+    for i_n in range(model.fabric_node_count):
         live = model.node_boundary[i_n] != BoundaryKind.FIXED
         if ti.static(erosion):
             live = live and state.node_alive[i_n] != 0
@@ -31,3 +31,24 @@ def fabric_probe(model: ti.template(), state: ti.template(), erosion: ti.templat
                     and ti.f64(state.node_vel[i_n][2]) < v_proj):
                 out[0] += 1.0
             ti.atomic_max(out[1], ti.f64(ti.abs(state.node_disp[i_n][2])))
+
+
+@ti.kernel
+def solid_resultants(model: ti.template(), state: ti.template()):
+    """Centre of mass (m), velocity at t^n (m/s) and contact force (N) of an elastic projectile,
+    written to projectile_pos, projectile_vel and projectile_force_last (call after the forces)."""
+    for _ in range(1):
+        state.projectile_pos[None] = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+        state.projectile_vel[None] = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+        state.projectile_force_last[None] = ti.Vector([0.0, 0.0, 0.0], ti.f64)
+    half = 0.5 * state.dt_prev[None]
+    for i_n in range(model.fabric_node_count, model.node_count):
+        m = ti.f64(model.node_mass[i_n])
+        f = state.node_force_int[i_n] + state.node_force_contact[i_n]
+        v = state.node_vel[i_n] + f / model.node_mass[i_n] * half
+        state.projectile_pos[None] += m * ti.cast(model.node_ref[i_n] + state.node_disp[i_n], ti.f64)
+        state.projectile_vel[None] += m * ti.cast(v, ti.f64)
+        state.projectile_force_last[None] += ti.cast(state.node_force_contact[i_n], ti.f64)
+    for _ in range(1):
+        state.projectile_pos[None] /= model.projectile_mass
+        state.projectile_vel[None] /= model.projectile_mass

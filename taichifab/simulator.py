@@ -15,7 +15,7 @@ from .errors import ConfigError, SimulationError
 from .features import Features
 from .geometry.membrane import ply_stack
 from .geometry.mesh import BoundaryKind, FabricMesh
-from .geometry.projectile import RigidShape, rigid_shape
+from .geometry.projectile import RigidShape, SolidProjectile, place_meshed_projectile, rigid_shape, uses_mesh
 from .geometry.weave import no_overlap_amplitude
 from .homogenise import MembraneProps, resolve_membrane, weave_spec, yarn_material
 
@@ -26,7 +26,7 @@ class Setup:
 
     mesh: FabricMesh
     material: MembraneProps  # the ply's membrane material, or the yarn material of a meso ply
-    projectile: RigidShape
+    projectile: RigidShape | SolidProjectile  # analytic rigid shape, or the placed hexahedral mesh
     features: Features
     projectile_start: np.ndarray  # centre, m
     projectile_velocity: np.ndarray  # m/s
@@ -62,29 +62,42 @@ def plan(scene: Scene) -> Setup:
     else:
         raise ConfigError([("target.model", f"{tgt.model!r} is not available in this version; "
                                             "allowed: 'macro', 'meso'")])
-    shape = rigid_shape(scene.projectile)
+    p = scene.projectile
+    meshed = uses_mesh(p)
+    off = np.array(p.offset_mm, dtype=float) * 1e-3
+    if p.aim == "yarn_gap":  # yarns run through the origin; the gap is half a pitch off in x and y
+        off = off + 0.5 * weave_spec(tgt.fabric).span
+    top = float(mesh.node_position[:, 2].min())
+    half = 0.5 * float(np.max(mesh.node_contact_thickness if mesh.node_contact_thickness is not None
+                               else [material.thickness]))
+    clear_z = top - half - p.standoff_mm * 1e-3
+    if meshed:
+        shape = place_meshed_projectile(p, off, clear_z)
+        kind = "mesh_rigid" if p.rigid else "mesh_elastic"
+        start = shape.centre
+    else:
+        shape = rigid_shape(p)
+        kind = "analytic_rigid"
+        start = np.array([off[0], off[1], clear_z - shape.front_extent])
+    from .geometry.projectile import velocity_direction
+
+    velocity = velocity_direction(p) * p.velocity_m_s
     features = Features(
         has_erosion=material.strength is not None,
         has_contact=True,
-        has_self_contact=tgt.model == "meso" or tgt.plies > 1,
+        has_self_contact=tgt.model == "meso" or tgt.plies > 1 or meshed,
         has_friction=scene.contact.friction > 0.0,
         has_prescribed=False,
         has_bending=tgt.model == "meso" and tgt.meso.bending_scale > 0.0,
-        projectile_kind="analytic_rigid",
-        analytic_shape=shape.kind,
-        element_kinds=("membrane_quad",) + (("bending_hinge",) if tgt.model == "meso" else ()),
+        projectile_kind=kind,
+        analytic_shape=None if meshed else shape.kind,
+        element_kinds=(("membrane_quad",) + (("bending_hinge",) if tgt.model == "meso" else ())
+                       + (("hexahedron",) if kind == "mesh_elastic" else ())),
         force_assembly=scene.solver.force_assembly,
         fixed_time_step=scene.solver.time_step_us is not None,
         precision=scene.solver.precision,
         quad_formulation=tgt.meso.formulation if tgt.model == "meso" else "one_point",
     )
-    off = scene.projectile.offset_mm
-    top = float(mesh.node_position[:, 2].min())
-    half = 0.5 * float(np.max(mesh.node_contact_thickness if mesh.node_contact_thickness is not None
-                               else [material.thickness]))
-    z0 = top - half - scene.projectile.standoff_mm * 1e-3 - shape.front_extent
-    start = np.array([off[0] * 1e-3, off[1] * 1e-3, z0])
-    velocity = np.array([0.0, 0.0, scene.projectile.velocity_m_s])
     return Setup(mesh, material, shape, features, start, velocity)
 
 
@@ -163,13 +176,17 @@ def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
 
     model = build_model(
         setup.mesh, [setup.material], setup.features,
-        hourglass_coefficient=scene.solver.hourglass_coefficient, projectile=setup.projectile,
+        hourglass_coefficient=scene.solver.hourglass_coefficient,
+        projectile=setup.projectile if isinstance(setup.projectile, RigidShape) else None,
+        solid=setup.projectile if isinstance(setup.projectile, SolidProjectile) else None,
         contact=ContactParams(scene.contact.friction, scene.contact.penalty_scale),
         time_step_safety=scene.solver.time_step_safety,
         fixed_time_step=None if scene.solver.time_step_us is None else scene.solver.time_step_us * 1e-6,
         bending_scale=scene.target.meso.bending_scale)
     state = State(model)
     state.set_projectile(setup.projectile_start, setup.projectile_velocity)
+    if model.solid is not None:
+        state.set_solid_velocity(model, setup.projectile_velocity)
     surface = None
     if setup.features.has_self_contact:
         from .contact.surface import SurfaceContact, contact_groups
@@ -307,23 +324,25 @@ class Runner:
             conn = m.mesh.quad_conn[alive]
             rows = np.repeat(conn, 4, axis=1).ravel()
             cols = np.tile(conn, (1, 4)).ravel()
-            graph = coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(m.node_count,) * 2)
+            nf = m.fabric_node_count
+            graph = coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(nf, nf))
             _, label = connected_components(graph, directed=False)
             fixed = m.mesh.node_boundary == BoundaryKind.FIXED
-            self._attached = np.isin(label, np.unique(label[fixed])) if fixed.any() else np.ones(m.node_count, bool)
+            self._attached = np.isin(label, np.unique(label[fixed])) if fixed.any() else np.ones(nf, bool)
             self._components_alive = n_alive
-        x = m.mesh.node_position + s.node_disp.to_numpy()
-        v = s.node_vel.to_numpy()[:, 2]
+        nf = m.fabric_node_count
+        x = m.mesh.node_position + s.node_disp.to_numpy()[:nf]
+        v = s.node_vel.to_numpy()[:nf, 2]
         centre = np.asarray(s.projectile_pos[None].to_numpy(), dtype=float)
         v_proj = float(s.projectile_vel[None][2])
         reach = shape.radius + 1e-3
-        live = s.node_alive.to_numpy().astype(bool) & (m.mesh.node_boundary != BoundaryKind.FIXED)
+        live = s.node_alive.to_numpy()[:nf].astype(bool) & (m.mesh.node_boundary != BoundaryKind.FIXED)
         in_way = (live & self._attached & (np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1]) < reach)
                   & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_proj))
         return int(in_way.sum())
 
     def _frame(self, t: float) -> None:
-        self.on_frame(t, self.state.node_disp.to_numpy().astype(np.float64),
+        self.on_frame(t, self.state.node_disp.to_numpy()[:self.model.fabric_node_count].astype(np.float64),
                       self.state.quad_alive.to_numpy().astype(np.int8))
 
     def _decide(self, row: dict):
@@ -361,20 +380,27 @@ class Runner:
             hist[f"momentum/ply_{k + 1}_kg_m_s"] = np.array([r["momentum"][k] for r in rows])
         p = m.projectile_part
         hist["energy/projectile/kinetic_J"] = np.array([r["ke"][p] for r in rows])
-        hist["energy/projectile/internal_J"] = np.zeros(len(rows))  # rigid: no strain energy
+        hist["energy/projectile/internal_J"] = np.array([r["ie"][p] for r in rows])  # rigid: zero
+        hist["energy/projectile/hourglass_J"] = np.array([r["hg"][p] for r in rows])
         hist["momentum/projectile_kg_m_s"] = np.array([r["momentum"][p] for r in rows])
 
-        alive = s.quad_alive.to_numpy().astype(bool)
+        alive = s.quad_alive.to_numpy().astype(bool)[:m.quad_count]
+        nf = m.fabric_node_count
+        disp = s.node_disp.to_numpy().astype(np.float64)
         final = {
             "node_reference_m": m.mesh.node_position,
-            "node_displacement_m": s.node_disp.to_numpy().astype(np.float64),
-            "node_alive": s.node_alive.to_numpy().astype(np.int8),
+            "node_displacement_m": disp[:nf],
+            "node_alive": s.node_alive.to_numpy()[:nf].astype(np.int8),
             "node_ply": m.mesh.node_ply,
             "node_boundary": m.mesh.node_boundary,
             "quad_connectivity": m.mesh.quad_conn,
             "quad_ply": m.mesh.quad_ply,
             "quad_alive": alive.astype(np.int8),
         }
+        if m.solid is not None:  # the projectile's mesh, deformed (or moved, if rigid) at the end
+            final["projectile/node_reference_m"] = m.solid.mesh.nodes
+            final["projectile/node_displacement_m"] = disp[nf:]
+            final["projectile/hexahedra"] = m.solid.mesh.hexes
         eroded = np.flatnonzero(~alive)
         fail_time = (s.quad_fail_time.to_numpy()[eroded].astype(np.float64)
                      if m.features.has_erosion else np.zeros(0))
@@ -408,6 +434,9 @@ class Runner:
             eroded_per_ply=[int(np.sum(m.mesh.quad_ply[eroded] == k)) for k in range(plies)],
             broken_yarns_per_ply=[len(b) for b in broken] if broken else None,
             element_count=int(m.quad_count),
+            projectile=getattr(self.setup.projectile, "label", "") or self.scene.projectile.shape,
+            projectile_kind=m.features.projectile_kind,
+            projectile_elements=int(len(m.solid.mesh.hexes)) if m.solid is not None else 0,
             node_count=int(m.node_count),
             max_deflection_m=_peak_deflection(hist, plies),
         )

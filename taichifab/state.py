@@ -41,7 +41,8 @@ class State:
     def __init__(self, model: Model):
         real = backend.real
         f = model.features
-        n, e, p = model.node_count, model.quad_count, max(1, model.part_count)
+        n, p = model.node_count, max(1, model.part_count)
+        e = max(1, model.quad_count)  # a projectile-only model keeps one unused slot
         aos = ti.Layout.AOS
         self.node_disp = ti.Vector.field(3, real, shape=n, layout=aos)
         self.node_vel = ti.Vector.field(3, real, shape=n, layout=aos)
@@ -57,7 +58,7 @@ class State:
         # current positions, kept only for the single-surface contact (read many times per step)
         self.node_pos = ti.Vector.field(3, real, shape=n, layout=aos) if f.has_self_contact else None
         if f.has_self_contact:
-            backend.load(self.node_pos, model.mesh.node_position)
+            backend.load(self.node_pos, model.node_ref_np)
         self.node_friction = (ti.Vector.field(3, real, shape=n, layout=aos)
                               if f.has_contact and f.has_friction else None)
         self.projectile_pos = ti.Vector.field(3, ti.f64, shape=())
@@ -84,7 +85,7 @@ class State:
         self.quad_alive.fill(1)
         if f.has_erosion:
             self.quad_fail_time.fill(-1.0)
-            counts = np.bincount(model.mesh.quad_conn.ravel(), minlength=n).astype(np.int32)
+            counts = np.bincount(model.mesh.quad_conn.ravel(), minlength=n).astype(np.int32)[:n]
             backend.load(self.node_live_elems, counts)
         self.dt_stable[None] = HUGE_TIME_STEP
 
@@ -92,6 +93,12 @@ class State:
         """Initial projectile centre (m) and velocity (m/s)."""
         self.projectile_pos[None] = list(map(float, position))
         self.projectile_vel[None] = list(map(float, velocity))
+
+    def set_solid_velocity(self, model, velocity) -> None:
+        """Give every node of a meshed projectile the velocity (3,) m/s (fabric at rest)."""
+        v = np.zeros((model.node_count, 3))
+        v[model.fabric_node_count:] = np.asarray(velocity, dtype=np.float64)
+        backend.load(self.node_vel, v)
 
     def set_node_velocity(self, velocity: np.ndarray) -> None:
         backend.load(self.node_vel, np.asarray(velocity, dtype=np.float64))

@@ -155,6 +155,28 @@ class Projectile(Strict):
     mass_g: float = Field(gt=0, le=1000, description="projectile mass, g")
     velocity_m_s: float = Field(gt=0, le=3000, description="impact velocity, m/s")
     rigid: bool = Field(default=True, description="rigid body (true) or elastic solid (false)")
+    representation: Literal["auto", "analytic", "mesh"] = Field(
+        default="auto",
+        description="analytic: closed-form rigid surface (sphere, rcc only; the cheapest); mesh: hexahedral "
+                    "mesh (rigid 6-DOF body or elastic solid); auto: analytic when rigid and the shape has "
+                    "one, else mesh")
+    mesh_refinement: int = Field(
+        default=1, ge=1, le=4, description="multiplies the projectile mesh's element counts (1 = a few hundred)")
+    yaw_deg: float = Field(default=0.0, ge=-90, le=90,
+                           description="rotation of the projectile axis about y (in the x-z plane), degrees")
+    pitch_deg: float = Field(default=0.0, ge=-90, le=90,
+                             description="rotation of the projectile axis about x (in the y-z plane), degrees")
+    roll_deg: float = Field(default=0.0, ge=-360, le=360,
+                            description="rotation about the projectile's own axis (the FSP chisel edge starts "
+                                        "along y), degrees")
+    obliquity_deg: float = Field(
+        default=0.0, ge=0, lt=80,
+        description="angle between the velocity and the ply normal (+z), tilted towards +x; the projectile "
+                    "axis follows the velocity (yaw and pitch are relative to it), degrees")
+    aim: Literal["offset", "yarn_gap"] = Field(
+        default="offset",
+        description="offset: the nose tip aims at offset_mm; yarn_gap: at offset_mm plus half a yarn pitch in x "
+                    "and y, the gap between four yarns (the reference aims conical noses there)")
     standoff_mm: float = Field(
         default=0.05, ge=0, le=100, description="initial gap between nose and fabric surface, mm")
     offset_mm: tuple[float, float] = Field(

@@ -31,16 +31,24 @@ from ..geometry.mesh import BoundaryKind
 HASH_PRIMES = (73856093, 19349663, 83492791)
 
 
+SOLID_GROUP = 1 << 30  # contact group of a meshed projectile's surface and nodes
+
+
 @ti.data_oriented
 class SurfaceContact:
     """Buffers of the single-surface contact (their own container; the model stays static).
 
-    quad_group (E,) contact group of each segment; node_group (N,) of each node;
+    Segments (S): every fabric quad (segment i = quad i, dropping out when the quad erodes), then
+    the surface quads of a meshed projectile (always live, outward normals, group SOLID_GROUP).
+    seg_conn (S, 4) node ids; seg_quad (S,) the quad a segment is (-1: a solid face);
+    seg_group (S,) contact group; node_group (N,) of each node; has_solid: the projectile's
+    faces are in (their narrow phase takes the nearest face with a signed distance, so a node
+    that got inside the solid is still pushed out, not through);
     cell_size m; search_radius m (largest pair distance considered, margin included);
     margin m; capacity candidates per node;
-    bucket_count/bucket_start/bucket_fill (H,), bucket_items (E,) the hash table;
+    bucket_count/bucket_start/bucket_fill (H,), bucket_items (S,) the hash table;
     candidates (N, capacity) segment ids, candidate_count (N,);
-    node_ref_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
+    disp_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
     motion since the build, m; overflow (scalar) 1 when a candidate list was full;
     max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset.
     """
@@ -51,7 +59,13 @@ class SurfaceContact:
 
         mesh = model.mesh
         e, n = model.quad_count, model.node_count
-        x = mesh.node_position[mesh.quad_conn]
+        faces = np.asarray(model.solid_faces, dtype=np.int64)
+        self.has_solid = len(faces) > 0
+        seg_conn = np.concatenate([mesh.quad_conn.astype(np.int64), faces]).astype(np.int32)
+        seg_quad = np.concatenate([np.arange(e), np.full(len(faces), -1)]).astype(np.int32)
+        seg_group = np.concatenate([quad_group, np.full(len(faces), SOLID_GROUP)]).astype(np.int32)
+        self.segment_count = len(seg_conn)
+        x = model.node_ref_np[seg_conn]
         reach = float(np.max(np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2)))
         h_max = float(np.max(model.node_half_thickness_np))
         self.margin = float(margin if margin is not None else max(2.0 * h_max, 0.25 * reach))
@@ -61,25 +75,33 @@ class SurfaceContact:
         self.h_max = h_max
         if capacity is None:
             # segment centroids within the reach of a node: three layers (the crossing yarn, the
-            # node's neighbours, the next ply) at one centroid per smallest element area; twice that
-            density = 1.0 / float(np.min(model.quad_area_np))
+            # node's neighbours, the next ply) at one centroid per smallest segment area; twice that
+            seg_area = 0.5 * np.linalg.norm(np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]), axis=1)
+            density = 1.0 / float(np.min(seg_area))
             capacity = int(np.clip(np.ceil(2 * 3 * np.pi * self.cell_size**2 * density), 16, 512))
         self.capacity = int(capacity)
         self.penalty_scale = float(penalty_scale)
         self.friction = float(friction)
-        self.table_size = 1 << max(10, int(math.ceil(math.log2(2 * max(e, 1)))))
+        s_count = max(self.segment_count, 1)
+        self.table_size = 1 << max(10, int(math.ceil(math.log2(2 * s_count))))
         node_group = np.full(n, -(10**6), dtype=np.int32)
-        node_group[mesh.quad_conn.ravel()] = np.repeat(quad_group, 4)
-        self.quad_group = ti.field(ti.i32, shape=e)
+        node_group[seg_conn.ravel()] = np.repeat(seg_group, 4)
+        node_group[model.fabric_node_count:] = SOLID_GROUP  # interior solid nodes too: never against own faces
+        self.seg_conn = ti.Vector.field(4, ti.i32, shape=s_count)
+        self.seg_quad = ti.field(ti.i32, shape=s_count)
+        self.seg_group = ti.field(ti.i32, shape=s_count)
         self.node_group = ti.field(ti.i32, shape=n)
-        backend.load(self.quad_group, quad_group)
+        if self.segment_count:
+            backend.load(self.seg_conn, seg_conn)
+            backend.load(self.seg_quad, seg_quad)
+            backend.load(self.seg_group, seg_group)
         backend.load(self.node_group, node_group)
         self.bucket_count = ti.field(ti.i32, shape=self.table_size)
         self.bucket_start = ti.field(ti.i32, shape=self.table_size + 1)
         self.bucket_fill = ti.field(ti.i32, shape=self.table_size)
-        self.bucket_items = ti.field(ti.i32, shape=max(e, 1))
-        self.quad_bucket = ti.field(ti.i32, shape=max(e, 1))
-        self.quad_centre = ti.Vector.field(3, backend.real, shape=max(e, 1))
+        self.bucket_items = ti.field(ti.i32, shape=s_count)
+        self.seg_bucket = ti.field(ti.i32, shape=s_count)
+        self.seg_centre = ti.Vector.field(3, backend.real, shape=s_count)
         self.candidates = ti.field(ti.i32, shape=(n, self.capacity))
         self.candidate_count = ti.field(ti.i32, shape=n)
         self.disp_at_build = ti.Vector.field(3, backend.real, shape=n)
@@ -109,20 +131,30 @@ def _position(model, state, i_n):
     return state.node_pos[i_n]  # x = X + u, kept by the integrator for the contact kernels
 
 
+@ti.func
+def _segment_alive(state, sc, i_s):
+    """A fabric segment lives while its quad does; a solid face always."""
+    q = sc.seg_quad[i_s]
+    alive = True
+    if q >= 0:
+        alive = state.quad_alive[q] != 0
+    return alive
+
+
 @ti.kernel
 def hash_segments(model: ti.template(), state: ti.template(), sc: ti.template()):
     """Count live segments per hash bucket."""
     for b in range(sc.table_size):
         sc.bucket_count[b] = 0
         sc.bucket_fill[b] = 0
-    for i_e in range(model.quad_count):
-        if state.quad_alive[i_e]:
-            conn = model.quad_conn[i_e]
+    for i_s in range(sc.segment_count):
+        if _segment_alive(state, sc, i_s):
+            conn = sc.seg_conn[i_s]
             centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
                              + _position(model, state, conn[2]) + _position(model, state, conn[3]))
             b = _hash(_cell(centre, sc.cell_size), sc.table_size)
-            sc.quad_bucket[i_e] = b
-            sc.quad_centre[i_e] = centre
+            sc.seg_bucket[i_s] = b
+            sc.seg_centre[i_s] = centre
             ti.atomic_add(sc.bucket_count[b], 1)
 
 
@@ -138,11 +170,11 @@ def prefix_buckets(sc: ti.template()):
 
 @ti.kernel
 def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template()):
-    for i_e in range(model.quad_count):
-        if state.quad_alive[i_e]:
-            b = sc.quad_bucket[i_e]
+    for i_s in range(sc.segment_count):
+        if _segment_alive(state, sc, i_s):
+            b = sc.seg_bucket[i_s]
             slot = ti.atomic_add(sc.bucket_fill[b], 1)
-            sc.bucket_items[sc.bucket_start[b] + slot] = i_e
+            sc.bucket_items[sc.bucket_start[b] + slot] = i_s
 
 
 @ti.kernel
@@ -170,7 +202,7 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
                 if not repeated:
                     for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
                         i_e = sc.bucket_items[k]
-                        if sc.quad_group[i_e] != group and (sc.quad_centre[i_e] - x).norm_sqr() < reach * reach:
+                        if sc.seg_group[i_e] != group and (sc.seg_centre[i_e] - x).norm_sqr() < reach * reach:
                             if count < sc.capacity:
                                 sc.candidates[i_n, count] = i_e
                                 count += 1
@@ -242,6 +274,38 @@ def closest_on_quad(p, x0, x1, x2, x3):
     return w, q
 
 
+@ti.func
+def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template()):
+    """Penalty (and friction) force on node i_n against the segment point with weights w."""
+    m_s = 0.0
+    h_s = 0.0
+    v_s = ti.Vector([0.0, 0.0, 0.0])
+    for a in ti.static(range(4)):
+        m_s += w[a] * model.node_mass[conn[a]]
+        h_s += w[a] * model.node_half_thickness[conn[a]]
+        v_s += w[a] * state.node_vel[conn[a]]
+    m_n = model.node_mass[i_n]
+    m_eff = m_n * m_s / (m_n + m_s)
+    k = sc.penalty_scale * m_eff / (dt * dt)
+    fn = k * depth
+    f = fn * nrm
+    if ti.static(friction):
+        v_rel = state.node_vel[i_n] - v_s
+        v_t = v_rel - v_rel.dot(nrm) * nrm
+        speed = v_t.norm()
+        if speed > 0.0:
+            ft = ti.min(sc.friction * fn, m_eff * speed / dt)
+            f -= ft * v_t / speed
+            state.friction_work[None] += ti.f64(ft * speed * dt)
+    state.node_force_contact[i_n] += f
+    for a in ti.static(range(4)):
+        state.node_force_contact[conn[a]] += -w[a] * f
+    h_n = model.node_half_thickness[i_n]
+    if h_n + h_s > 0.0:
+        ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
+    state.contact_nodes[None] += 1
+
+
 @ti.kernel
 def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.template(),
                            friction: ti.template(), erosion: ti.template()):
@@ -256,60 +320,77 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
         if live and sc.candidate_count[i_n] > 0:
             x = _position(model, state, i_n)
             h_n = model.node_half_thickness[i_n]
-            # the deepest segment of up to two contact groups, with its closest point's weights
+            # the deepest shell segment of up to two contact groups, with its closest point's weights
             best_e = ti.Vector([-1, -1])
             best_d = ti.Vector([0.0, 0.0])
             best_g = ti.Vector([-(10**6), -(10**6)])
             best_w = ti.Matrix.zero(float, 2, 4)
             best_q = ti.Matrix.zero(float, 2, 3)
+            # the nearest face of the solid projectile, with the signed distance (< 0 inside)
+            solid_e = -1
+            solid_dist = 1e30
+            solid_signed = 0.0
+            solid_w = ti.Vector([0.0, 0.0, 0.0, 0.0])
+            solid_n = ti.Vector([0.0, 0.0, 1.0])
             cull = sc.reach + h_n + sc.h_max  # no segment farther than this from its centre can touch
             for j in range(sc.candidate_count[i_n]):
                 i_e = sc.candidates[i_n, j]
-                conn = model.quad_conn[i_e]
+                conn = sc.seg_conn[i_e]
                 p0 = _position(model, state, conn[0])
                 p1 = _position(model, state, conn[1])
                 p2 = _position(model, state, conn[2])
                 p3 = _position(model, state, conn[3])
-                if state.quad_alive[i_e] and (0.25 * (p0 + p1 + p2 + p3) - x).norm_sqr() < cull * cull:
+                if _segment_alive(state, sc, i_e) and (0.25 * (p0 + p1 + p2 + p3) - x).norm_sqr() < cull * cull:
                     w, q = closest_on_quad(x, p0, p1, p2, p3)
-                    h_s = 0.0
-                    for a in ti.static(range(4)):
-                        h_s += w[a] * model.node_half_thickness[conn[a]]
-                    depth = h_n + h_s - (x - q).norm()
-                    if depth > 0.0:
-                        g = sc.quad_group[i_e]
-                        slot = -1
-                        if g == best_g[0]:
-                            if depth > best_d[0]:
-                                slot = 0
-                        elif g == best_g[1]:
-                            if depth > best_d[1]:
-                                slot = 1
-                        else:
-                            weaker = 0 if best_d[0] <= best_d[1] else 1
-                            if depth > best_d[weaker]:
-                                slot = weaker
-                        if slot >= 0:
-                            best_e[slot] = i_e
-                            best_d[slot] = depth
-                            best_g[slot] = g
-                            for a in ti.static(range(4)):
-                                best_w[slot, a] = w[a]
-                            for r in ti.static(range(3)):
-                                best_q[slot, r] = q[r]
+                    dist = (x - q).norm()
+                    is_solid = False
+                    if ti.static(sc.has_solid):
+                        is_solid = sc.seg_quad[i_e] < 0
+                    if is_solid:
+                        face_n = (p2 - p0).cross(p3 - p1).normalized()
+                        outside = (x - q).dot(face_n) >= 0.0
+                        # nearest face; at a shared edge or corner prefer the face that sees the node outside
+                        if dist < solid_dist * (1.0 - 1e-6) or (dist <= solid_dist * (1.0 + 1e-6) and outside
+                                                                and solid_signed < 0.0):
+                            solid_e = i_e
+                            solid_dist = dist
+                            solid_signed = dist if outside else -dist
+                            solid_w = w
+                            solid_n = face_n
+                            if dist > 1e-9 * (h_n + sc.reach):
+                                solid_n = (x - q) / dist if outside else (q - x) / dist
+                    else:
+                        h_s = 0.0
+                        for a in ti.static(range(4)):
+                            h_s += w[a] * model.node_half_thickness[conn[a]]
+                        depth = h_n + h_s - dist
+                        if depth > 0.0:
+                            g = sc.seg_group[i_e]
+                            slot = -1
+                            if g == best_g[0]:
+                                if depth > best_d[0]:
+                                    slot = 0
+                            elif g == best_g[1]:
+                                if depth > best_d[1]:
+                                    slot = 1
+                            else:
+                                weaker = 0 if best_d[0] <= best_d[1] else 1
+                                if depth > best_d[weaker]:
+                                    slot = weaker
+                            if slot >= 0:
+                                best_e[slot] = i_e
+                                best_d[slot] = depth
+                                best_g[slot] = g
+                                for a in ti.static(range(4)):
+                                    best_w[slot, a] = w[a]
+                                for r in ti.static(range(3)):
+                                    best_q[slot, r] = q[r]
             for s in ti.static(range(2)):
                 i_e = best_e[s]
                 if i_e >= 0:
-                    conn = model.quad_conn[i_e]
+                    conn = sc.seg_conn[i_e]
                     w = ti.Vector([best_w[s, 0], best_w[s, 1], best_w[s, 2], best_w[s, 3]])
                     q = ti.Vector([best_q[s, 0], best_q[s, 1], best_q[s, 2]])
-                    h_s = 0.0
-                    m_s = 0.0
-                    v_s = ti.Vector([0.0, 0.0, 0.0])
-                    for a in ti.static(range(4)):
-                        h_s += w[a] * model.node_half_thickness[conn[a]]
-                        m_s += w[a] * model.node_mass[conn[a]]
-                        v_s += w[a] * state.node_vel[conn[a]]
                     d = (x - q).norm()
                     nrm = ti.Vector([0.0, 0.0, 1.0])
                     if d > 1e-9 * h_n:
@@ -318,25 +399,12 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                         x0 = _position(model, state, conn[0])
                         nrm = (_position(model, state, conn[2]) - x0).cross(
                             _position(model, state, conn[3]) - _position(model, state, conn[1])).normalized()
-                    depth = best_d[s]
-                    m_n = model.node_mass[i_n]
-                    m_eff = m_n * m_s / (m_n + m_s)
-                    k = sc.penalty_scale * m_eff / (dt * dt)
-                    fn = k * depth
-                    f = fn * nrm
-                    if ti.static(friction):
-                        v_rel = state.node_vel[i_n] - v_s
-                        v_t = v_rel - v_rel.dot(nrm) * nrm
-                        speed = v_t.norm()
-                        if speed > 0.0:
-                            ft = ti.min(sc.friction * fn, m_eff * speed / dt)
-                            f -= ft * v_t / speed
-                            state.friction_work[None] += ti.f64(ft * speed * dt)
-                    state.node_force_contact[i_n] += f
-                    for a in ti.static(range(4)):
-                        state.node_force_contact[conn[a]] += -w[a] * f
-                    ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
-                    state.contact_nodes[None] += 1
+                    _push(model, state, sc, i_n, conn, w, best_d[s], nrm, dt, friction)
+            if ti.static(sc.has_solid):
+                if solid_e >= 0:
+                    depth = h_n - solid_signed
+                    if depth > 0.0:
+                        _push(model, state, sc, i_n, sc.seg_conn[solid_e], solid_w, depth, solid_n, dt, friction)
 
 
 @ti.kernel

@@ -110,7 +110,7 @@ def hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template
 @ti.kernel
 def gather_hinge_forces(model: ti.template(), state: ti.template(), hinges: ti.template()):
     """Add the hinge slot forces around each node to node_force_int."""
-    for i_n in range(model.node_count):
+    for i_n in range(model.fabric_node_count):
         f = ti.Vector([0.0, 0.0, 0.0])
         for k in range(hinges.node_start[i_n], hinges.node_start[i_n + 1]):
             code = hinges.node_slot[k]

@@ -1,0 +1,88 @@
+"""One-point hexahedra with Flanagan-Belytschko stiffness hourglass control (elastic projectiles).
+
+Total Lagrangian, St Venant-Kirchhoff at the centre: F = I + sum_a (u_a - u_0) B_a^T (the
+uniform gradient of hex_reference; subtracting u_0 keeps a pure translation exactly strain free
+in f32), E = (F^T F - I)/2, S = lambda tr(E) I + 2 mu E, P = F S, f_a = -V P B_a. Frame
+invariant and exactly conservative (the forces are the gradient of W = V (lambda/2 tr(E)^2 +
+mu E:E)), which is all an elastic steel projectile needs (strains stay small).
+Hourglass: four mode amplitudes q_k = sum_a gamma_ka u_a (3-vectors) on springs of stiffness k
+(energy 1/2 k sum_k |q_k|^2, counted as hourglass energy); gamma is orthogonal to all linear
+fields, so rigid motions (rotations included) and constant strains excite nothing.
+Stable step: V / A_max over the P-wave speed sqrt((lambda + 2 mu) / rho), from the reference
+shape (a steel projectile's strains are small), reduced by the safety factor in the integrator.
+"""
+
+import numpy as np
+
+from .. import backend
+from ..backend import ti
+from .hex_reference import HexReference, hourglass_stiffness
+
+
+@ti.data_oriented
+class Hexahedra:
+    """Fields of the solid elements (H = count), nodes numbered in the model's node arrays.
+
+    conn (H, 8) node ids; B (H, 8x3) uniform gradients, 1/m; gamma (H, 4x8) hourglass vectors;
+    volume (H,) m^3; hg_stiffness (H,) N/m. Constants: lam, mu Pa; min_step s (smallest L / c).
+    """
+
+    def __init__(self, conn: np.ndarray, ref: HexReference, lam: float, mu: float, density: float,
+                 hourglass_coefficient: float):
+        real = backend.real
+        self.count = len(conn)
+        self.lam = float(lam)
+        self.mu = float(mu)
+        self.wave_speed = float(np.sqrt((lam + 2.0 * mu) / density))
+        self.min_step = float(ref.length.min() / self.wave_speed)
+        h = self.count
+        self.conn = ti.Vector.field(8, ti.i32, shape=h)
+        self.B = ti.Matrix.field(8, 3, real, shape=h)
+        self.gamma = ti.Matrix.field(4, 8, real, shape=h)
+        self.volume = ti.field(real, shape=h)
+        self.hg_stiffness = ti.field(real, shape=h)
+        backend.load(self.conn, conn.astype(np.int32))
+        backend.load(self.B, ref.B)
+        backend.load(self.gamma, ref.gamma)
+        backend.load(self.volume, ref.volume)
+        backend.load(self.hg_stiffness, hourglass_stiffness(hourglass_coefficient, lam + 2.0 * mu, ref))
+
+
+@ti.kernel
+def hex_forces(model: ti.template(), state: ti.template(), hexes: ti.template(), want_energy: ti.i32):
+    """Internal forces of the solid elements added to node_force_int; energies; stable step."""
+    for i_n in range(model.fabric_node_count, model.node_count):
+        state.node_force_int[i_n] = ti.Vector([0.0, 0.0, 0.0])  # solid nodes carry no fabric force
+    for _ in range(1):
+        ti.atomic_min(state.dt_stable[None], hexes.min_step)
+    for i_h in range(hexes.count):
+        conn = hexes.conn[i_h]
+        B = hexes.B[i_h]
+        G = hexes.gamma[i_h]
+        u0 = state.node_disp[conn[0]]
+        H = ti.Matrix.zero(float, 3, 3)
+        Q = ti.Matrix.zero(float, 4, 3)  # hourglass mode amplitudes, one row per mode
+        for a in ti.static(range(8)):
+            du = state.node_disp[conn[a]] - u0
+            for i in ti.static(range(3)):
+                for j in ti.static(range(3)):
+                    H[i, j] += du[i] * B[a, j]
+                for k in ti.static(range(4)):
+                    Q[k, i] += G[k, a] * du[i]
+        F = ti.Matrix.identity(float, 3) + H
+        E = 0.5 * (H + H.transpose() + H.transpose() @ H)
+        tr = E.trace()
+        S = hexes.lam * tr * ti.Matrix.identity(float, 3) + 2.0 * hexes.mu * E
+        P = F @ S
+        vol = hexes.volume[i_h]
+        k_hg = hexes.hg_stiffness[i_h]
+        for a in ti.static(range(8)):
+            b = ti.Vector([B[a, 0], B[a, 1], B[a, 2]])
+            f = -vol * (P @ b)
+            for k in ti.static(range(4)):
+                f -= k_hg * G[k, a] * ti.Vector([Q[k, 0], Q[k, 1], Q[k, 2]])
+            state.node_force_int[conn[a]] += f
+        if want_energy:
+            w = ti.f64(vol * (0.5 * hexes.lam * tr * tr + hexes.mu * (E * E).sum()))
+            state.part_internal[model.projectile_part] += w
+            state.part_hourglass[model.projectile_part] += ti.f64(0.5 * k_hg * (Q * Q).sum())
