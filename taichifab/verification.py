@@ -507,6 +507,14 @@ for _name in ("sphere", "fsp_.22", "rcc_.22", "rcc_.30", "conical_.22", "conical
     CASES[f"projectile_mass_{_name}"] = _projectile_mass_case(_name)
 
 
+from .verification_projectile import (case_hertz_contact_time, case_hex_patch_test,  # noqa: E402
+                                      case_steel_bar_wave_speed)
+
+CASES["hex_patch_test"] = case_hex_patch_test
+CASES["steel_bar_wave_speed"] = case_steel_bar_wave_speed
+CASES["hertz_contact_time"] = case_hertz_contact_time
+
+
 def run_cases(arch: str = "cpu", only: list[str] | None = None) -> Report:
     from .errors import ConfigError
 

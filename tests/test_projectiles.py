@@ -1,0 +1,200 @@
+"""Meshed projectiles: the hexahedron, the rigid body, pose and aim, contact with the fabric."""
+
+import numpy as np
+import pytest
+
+from taichifab import simulator
+from taichifab.config import load_config
+from taichifab.elements.hex_reference import hex_reference, lame, svk_forces
+from taichifab.errors import ConfigError
+from taichifab.geometry.projectile import pose_rotation, uses_mesh
+from taichifab.verification_projectile import (STEEL_RHO, bar_wave_speed, box_mesh, hertz_impact,
+                                               hex_patch_residual, solid_model, solid_projectile)
+
+from conftest import meso_scene, tiny_scene
+
+STUDY = ["projectile.mass_g=1.1", "projectile.diameter_mm=null"]
+
+
+def _random_hex(seed=1):
+    mesh = box_mesh((1e-3, 1.2e-3, 0.8e-3), (1, 1, 1))
+    rng = np.random.default_rng(seed)
+    mesh.nodes += 0.15e-3 * rng.uniform(-1, 1, mesh.nodes.shape)
+    return mesh
+
+
+def test_svk_reference_forces_are_the_energy_gradient():
+    mesh = _random_hex()
+    ref = hex_reference(mesh.nodes, mesh.hexes)
+    lam, mu = lame(210e9, 0.3)
+    rng = np.random.default_rng(2)
+    u = 2e-5 * rng.normal(size=(8, 3))
+    f, w = svk_forces(u, ref.B[0], ref.volume[0], lam, mu)
+    h = 1e-12
+    for a, i in [(0, 0), (3, 2), (6, 1)]:
+        up = u.copy()
+        up[a, i] += h
+        um = u.copy()
+        um[a, i] -= h
+        grad = (svk_forces(up, ref.B[0], ref.volume[0], lam, mu)[1] - svk_forces(um, ref.B[0], ref.volume[0], lam, mu)[1]) / (2 * h)
+        assert f[a, i] == pytest.approx(-grad, rel=1e-5)
+
+
+def test_hex_kernel_matches_the_reference_under_large_rotation():
+    from taichifab import backend
+    from taichifab.elements.hexahedron import hex_forces
+
+    mesh = _random_hex()
+    model, state, _ = solid_model(solid_projectile(mesh, STEEL_RHO, rigid=False))
+    lam, mu = lame(210e9, 0.3)
+    c, s = np.cos(0.7), np.sin(0.7)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    stretch = np.diag([1.002, 0.999, 1.001])
+    x = mesh.nodes @ (R @ stretch).T + 1e-3
+    u = x - mesh.nodes
+    backend.load(state.node_disp, u)
+    hex_forces(model, state, model.hexes, 1)
+    ref = hex_reference(mesh.nodes, mesh.hexes)
+    conn = mesh.hexes[0]
+    local, w = svk_forces(u[conn], ref.B[0], ref.volume[0], lam, mu)
+    expected = np.zeros_like(u)
+    expected[conn] = local
+    got = state.node_force_int.to_numpy()
+    # a rotated homogeneous stretch: no hourglass force, the forces are St Venant-Kirchhoff's
+    assert np.abs(got - expected).max() < 1e-9 * np.abs(expected).max()
+    assert float(state.part_internal[model.projectile_part]) == pytest.approx(w, rel=1e-9)
+    assert float(state.part_hourglass[model.projectile_part]) < 1e-12 * w
+
+
+def test_patch_test_and_bar_speed():
+    r = hex_patch_residual()
+    assert r["force_ratio"] < 1e-9 and r["hourglass_ratio"] < 1e-9
+    b = bar_wave_speed()
+    assert b["speed"] == pytest.approx(b["expected"], rel=0.02)
+
+
+def test_elastic_free_flight_conserves_momentum_and_energy():
+    from taichifab.geometry.projectile_mesh import rcc_mesh
+
+    mesh = rcc_mesh(5.58e-3, 5.58e-3, 0.2e-3)
+    solid = solid_projectile(mesh, 8000.0, rigid=False)
+    model, state, integ = solid_model(solid)
+    rng = np.random.default_rng(3)
+    v = np.tile([10.0, -5.0, 300.0], (model.node_count, 1)) + rng.normal(0.0, 2.0, (model.node_count, 3))
+    state.set_node_velocity(v)
+    m = model.node_mass_np
+    p0 = (m[:, None] * v).sum(axis=0)
+    energies = []
+    for k in range(300):
+        integ.step(want_energy=k % 50 == 0)
+        if k % 50 == 0:
+            p = model.projectile_part
+            energies.append(float(state.part_kinetic[p] + state.part_internal[p] + state.part_hourglass[p]))
+            assert np.allclose(state.part_momentum[p].to_numpy(), p0, rtol=1e-12, atol=1e-15)
+    e = np.array(energies)
+    assert np.abs(e - e[0]).max() < 1e-4 * e[0]  # vibrating: central difference bounded at O(dt^2)
+    assert float(state.part_internal[model.projectile_part]) > 0.0  # it did vibrate
+
+
+def test_spinning_rigid_body_keeps_its_angular_momentum():
+    from taichifab.geometry.projectile_mesh import fsp_mesh
+
+    mesh = fsp_mesh()
+    solid = solid_projectile(mesh, 8000.0, rigid=True)
+    model, state, integ = solid_model(solid, fixed_time_step=2e-8)
+    body = model.rigid_body
+    omega = np.array([3000.0, -2000.0, 20000.0])  # rad/s, not about a principal axis
+    body.set_angular_velocity(omega)
+    state.set_projectile(solid.centre, (1.0, 2.0, 250.0))
+    L0 = body.angular_momentum[None].to_numpy()
+    e0 = body.rotational_energy()
+    x0 = mesh.nodes.copy()
+    for _ in range(2000):  # 40 us, several turns about the axis
+        integ.step(want_energy=False)
+    R = body.rotation[None].to_numpy()
+    assert np.abs(R.T @ R - np.eye(3)).max() < 1e-12
+    assert np.allclose(body.angular_momentum[None].to_numpy(), L0, rtol=1e-14)
+    # the energy of torque-free rotation: bounded O(dt^2) error off a principal axis
+    assert body.rotational_energy() == pytest.approx(e0, rel=1e-3)
+    x = x0 + state.node_disp.to_numpy()
+    d0 = np.linalg.norm(x0[1:] - x0[0], axis=1)
+    d1 = np.linalg.norm(x[1:] - x[0], axis=1)
+    assert np.abs(d1 - d0).max() < 1e-12  # the mesh moves rigidly
+    centre = state.projectile_pos[None].to_numpy()
+    assert np.allclose(centre, solid.centre + 40e-6 * np.array([1.0, 2.0, 250.0]), atol=1e-12)
+    # the nodes carry the body's angular momentum (lumped masses: within the lumping error)
+    r = x - centre
+    vel = state.node_vel.to_numpy() - np.array([1.0, 2.0, 250.0])
+    L_nodes = np.sum(model.node_mass_np[:, None] * np.cross(r, vel), axis=0)
+    assert np.linalg.norm(L_nodes - L0) < 0.1 * np.linalg.norm(L0)
+
+
+@pytest.mark.slow
+def test_hertz_contact_time():
+    r = hertz_impact()
+    assert r["duration"] == pytest.approx(r["expected"], rel=0.10)
+    assert r["rebound"] < -0.9 * 10.0  # elastic: it comes back at nearly its impact speed
+
+
+def test_representation_and_pose_choices():
+    assert not uses_mesh(load_config(None, ["projectile.shape=sphere"]).scene.projectile)
+    assert uses_mesh(load_config(None, ["projectile.shape=fsp", "projectile.caliber=.22"] + STUDY).scene.projectile)
+    assert uses_mesh(load_config(None, ["projectile.rigid=false"]).scene.projectile)
+    with pytest.raises(ConfigError, match="projectile.representation"):
+        simulator.plan(load_config(None, ["projectile.shape=conical", "projectile.caliber=.22",
+                                          "projectile.representation=analytic"] + STUDY).scene)
+    with pytest.raises(ConfigError, match="projectile.material.density_kg_m3"):
+        simulator.plan(load_config(None, ["projectile.shape=rcc", "projectile.caliber=.22", "projectile.rigid=false",
+                                          "projectile.material.density_kg_m3=2000"] + STUDY).scene)
+    # roll 90 degrees turns the FSP chisel land from along y to along x
+    R = pose_rotation(load_config(None, ["projectile.roll_deg=90"]).scene.projectile)
+    assert np.allclose(R @ [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0])
+
+
+def test_aim_and_obliquity_place_the_projectile():
+    scene = load_config(None, ["projectile.shape=conical", "projectile.caliber=.22", "projectile.aim=yarn_gap",
+                               "target.model=meso"] + STUDY).scene
+    setup = simulator.plan(scene)
+    tip = setup.projectile.mesh.nodes[np.argmax(setup.projectile.mesh.nodes[:, 2])]
+    half_pitch = 0.5 * 25.4e-3 / scene.target.fabric.yarns_per_inch
+    assert np.allclose(tip[:2], [half_pitch, half_pitch], atol=1e-9)
+    assert tip[2] < setup.mesh.node_position[:, 2].min()  # in front of the fabric
+    obl = simulator.plan(load_config(None, ["projectile.shape=rcc", "projectile.caliber=.22",
+                                            "projectile.obliquity_deg=30"] + STUDY).scene)
+    assert np.allclose(obl.projectile_velocity / np.linalg.norm(obl.projectile_velocity),
+                       [np.sin(np.pi / 6), 0.0, np.cos(np.pi / 6)])
+    assert obl.features.projectile_kind == "mesh_rigid"
+
+
+def test_meshed_rigid_sphere_agrees_with_the_analytic_sphere():
+    runs = {rep: simulator.run(tiny_scene("projectile.velocity_m_s=200", f"projectile.representation={rep}",
+                                          "solver.end_time_us=40"), progress=False)
+            for rep in ("analytic", "mesh")}
+    a, m = runs["analytic"].summary, runs["mesh"].summary
+    assert a["perforated"] and m["perforated"]
+    assert m["residual_velocity_m_s"] == pytest.approx(a["residual_velocity_m_s"], rel=0.03)
+    assert runs["mesh"].launch_counts["rigid_body_step"] > 0 and "hex_forces" not in runs["mesh"].launch_counts
+    assert "surface_contact_forces" not in runs["analytic"].launch_counts  # one macro ply: no surface contact
+    assert m["energy_balance_error"] < 0.02
+
+
+def test_elastic_projectile_stopped_by_a_membrane_ply():
+    r = simulator.run(tiny_scene("projectile.shape=rcc", "projectile.caliber=.22", "projectile.rigid=false",
+                                 "projectile.velocity_m_s=40", "solver.end_time_us=120", *STUDY), progress=False)
+    s = r.summary
+    assert not s["perforated"] and s["residual_velocity_m_s"] < 0.0
+    assert s["energy_balance_error"] < 0.02
+    assert r.history["energy/projectile/internal_J"].max() > 0.0  # the steel deforms, a little
+    assert "rigid_body_step" not in r.launch_counts and r.launch_counts["hex_forces"] > 0
+    assert r.final["projectile/node_displacement_m"].shape == r.final["projectile/node_reference_m"].shape
+
+
+def test_conical_tip_on_a_yarn_crossing_node_does_not_blow_up():
+    # aimed at the origin: the tip meets the crossover node of the two centre yarns head on
+    r = simulator.run(meso_scene("target.size_mm=12", "projectile.shape=conical", "projectile.caliber=.22",
+                                 "projectile.rigid=false", "projectile.velocity_m_s=400", "solver.end_time_us=40",
+                                 *STUDY), progress=False)
+    s = r.summary
+    assert s["perforated"] and 0.0 < s["residual_velocity_m_s"] < 400.0
+    assert s["energy_balance_error"] < 0.05
+    assert np.all(np.isfinite(r.history["projectile/velocity_m_s"]))
