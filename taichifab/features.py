@@ -19,7 +19,9 @@ class Features:
     has_erosion: some element material declares a strength; has_contact: a projectile is present;
     has_self_contact: fabric-fabric contact (yarns, plies) through the single-surface contact;
     has_friction: contact friction coefficient > 0; has_prescribed: some nodes move at a
-    prescribed velocity; has_bending: rotation-free bending hinges between yarn elements; projectile_kind: 'analytic_rigid' or 'none'; analytic_shape: the
+    prescribed velocity; has_bending: rotation-free bending hinges between yarn elements;
+    projectile_kind: 'analytic_rigid' (closed-form surface), 'mesh_rigid' (hexahedral mesh moved as
+    one 6-DOF body), 'mesh_elastic' (hexahedral solid elements) or 'none'; analytic_shape: the
     :class:`AnalyticShape` of an analytic projectile (else None); element_kinds: element blocks
     present; force_assembly: 'gather' or 'scatter'; fixed_time_step: a user time step replaces the
     computed one; precision: 'f32' or 'f64'; quad_formulation: 'one_point' (with hourglass

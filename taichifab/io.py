@@ -99,7 +99,8 @@ def write_result(out_dir: str | Path, result) -> Path:
 
 
 def write_vtu(out_dir: str | Path, result) -> Path:
-    """The deformed final state as ``final.vtu`` (meshio) for ParaView."""
+    """The deformed final state as ``final.vtu`` (meshio) for ParaView; a meshed projectile as
+    ``projectile_final.vtu`` beside it."""
     import meshio
 
     out = Path(out_dir)
@@ -115,6 +116,13 @@ def write_vtu(out_dir: str | Path, result) -> Path:
     )
     meshio.write(tmp, mesh, file_format="vtu")
     os.replace(tmp, path)
+    if "projectile/hexahedra" in f:
+        u = f["projectile/node_displacement_m"]
+        solid = meshio.Mesh(points=f["projectile/node_reference_m"] + u,
+                            cells=[("hexahedron", f["projectile/hexahedra"])], point_data={"displacement_m": u})
+        tmp_solid = out / ".projectile_final.partial.vtu"
+        meshio.write(tmp_solid, solid, file_format="vtu")
+        os.replace(tmp_solid, out / "projectile_final.vtu")
     return path
 
 

@@ -93,6 +93,10 @@ class Model:
             # mass and stiffness stay consistent across the yarn (waves at sqrt(E / rho) in every row)
             thickness = mesh.node_thickness[mesh.quad_conn].mean(axis=1)
             node_thickness = mesh.node_thickness
+            if mesh.quad_yarn is not None and np.any(mesh.quad_yarn < 0):
+                # multi-scale: the membrane elements carry their material's thickness
+                membrane = mesh.quad_yarn < 0
+                thickness[membrane] = [materials[m].thickness for m in quad_material[membrane]]
         else:
             thickness = np.array([materials[m].thickness for m in quad_material])
             node_thickness = np.zeros(fabric_n)
@@ -212,10 +216,13 @@ class Model:
 
             moduli = np.array([[materials[m].E11, materials[m].E22] for m in quad_material])
             group = mesh.quad_yarn if mesh.quad_yarn is not None else mesh.quad_ply
+            same_group = group.astype(np.int64) * 1000 + mesh.quad_ply
+            if mesh.quad_yarn is not None:  # membrane elements (multi-scale corners) carry no bending
+                membrane = mesh.quad_yarn < 0
+                same_group[membrane] = -1 - np.flatnonzero(membrane)
             t_bend = mesh.node_thickness if mesh.node_thickness is not None else node_thickness
             self.hinge_reference = build_hinges(mesh.node_position, mesh.quad_conn, mesh.quad_axis, moduli,
-                                                t_bend, same_group=group * 1000 + mesh.quad_ply,
-                                                scale=bending_scale)
+                                                t_bend, same_group=same_group, scale=bending_scale)
             self.hinges = Hinges(self.hinge_reference, mesh.quad_conn, mesh.node_count)
         # nodes the probes follow: the node nearest the shot line in each ply
         self.impact_node = np.array([self._nearest_on_axis(k) for k in range(self.ply_count)], dtype=np.int32)

@@ -112,7 +112,8 @@ def history_plot(result, path: str | Path) -> Path:
 
 def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zoom_mm: float | None = None) -> Path:
     """Yarn-level damage seen from the impact side, at the deformed in-plane positions (so yarn
-    pull-in and slip show): warp blue, weft orange, broken yarns magenta; eroded elements are
+    pull-in and slip show): warp blue, weft orange, broken yarns magenta, membrane (multi-scale
+    corners) grey; eroded elements are
     gone (counted in the title). Yarns are drawn in depth order, so the one on top at a
     crossover shows."""
     from matplotlib.collections import PolyCollection
@@ -135,6 +136,7 @@ def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zo
         broken = set(f["broken_yarns"][k]) if f.get("broken_yarns") else set()
         order = sel[np.argsort(-z_now[conn[sel]].mean(axis=1))]  # far side first, impact side on top
         colours = np.where(weft[order], "#fdae6b", "#6baed6").astype(object)
+        colours[mesh.quad_yarn[order] < 0] = "#cccccc"  # multi-scale membrane corners
         if broken:
             colours[np.isin(mesh.quad_yarn[order], list(broken))] = "#e377c2"
         order, colours = order[alive[order]], colours[alive[order]]
@@ -146,9 +148,11 @@ def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zo
             ax.set_xlim(-zoom_mm, zoom_mm)
             ax.set_ylim(-zoom_mm, zoom_mm)
         ax.set_title(f"ply {k + 1}: {int(np.sum(~alive[sel]))} eroded elements, {len(broken)} broken yarns")
-    fig.legend(handles=[Patch(color="#6baed6", label="warp"), Patch(color="#fdae6b", label="weft"),
-                        Patch(color="#e377c2", label="broken yarn")],
-               loc="lower center", ncol=3)
+    handles = [Patch(color="#6baed6", label="warp"), Patch(color="#fdae6b", label="weft"),
+               Patch(color="#e377c2", label="broken yarn")]
+    if np.any(mesh.quad_yarn < 0):
+        handles.append(Patch(color="#cccccc", label="membrane"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles))
     fig.subplots_adjust(bottom=0.17)
     s = result.summary
     fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s -> "

@@ -30,6 +30,9 @@ class Setup:
     features: Features
     projectile_start: np.ndarray  # centre, m
     projectile_velocity: np.ndarray  # m/s
+    materials: list = field(default_factory=list)  # all element materials (empty: [material])
+    quad_material: np.ndarray | None = None  # material index of each quad (None: all 0)
+    layout: dict = field(default_factory=dict)  # element counts of a multi-scale ply
 
 
 def plan(scene: Scene) -> Setup:
@@ -41,6 +44,7 @@ def plan(scene: Scene) -> Setup:
     if diameter is not None and tgt.clamp.kind == "circular" and diameter > size:
         raise ConfigError([("target.clamp.diameter_mm",
                             f"aperture ({tgt.clamp.diameter_mm} mm) larger than the ply (target.size_mm = {tgt.size_mm})")])
+    extra_materials, layout = [], {}
     if tgt.model == "macro":
         material = resolve_membrane(tgt.fabric, tgt.membrane_material)
         if material.strength is not None and tgt.membrane_strength_scale != 1.0:
@@ -59,9 +63,24 @@ def plan(scene: Scene) -> Setup:
             raise ConfigError([("target.size_mm", "more than 20000 elements along a yarn; lower it or "
                                                   "target.meso.elements_per_span")])
         mesh = woven_stack(spec, tgt.plies, size, tgt.clamp.kind, diameter)
-    else:
-        raise ConfigError([("target.model", f"{tgt.model!r} is not available in this version; "
-                                            "allowed: 'macro', 'meso'")])
+    else:  # multiscale
+        material = yarn_material(tgt.fabric)
+        membrane = resolve_membrane(tgt.fabric, tgt.membrane_material)
+        if membrane.strength is not None and tgt.membrane_strength_scale != 1.0:
+            membrane = dataclasses.replace(membrane, strength=membrane.strength * tgt.membrane_strength_scale,
+                                           label=f"{membrane.label} x{tgt.membrane_strength_scale:g} strength")
+        m = tgt.meso
+        spec = dataclasses.replace(weave_spec(tgt.fabric, m.elements_across, m.elements_per_span, m.section),
+                                   contact_min_fraction=m.contact_min_thickness_fraction)
+        from .geometry.projectile import projectile_diameter_mm
+
+        width = tgt.multiscale.cross_width_mm
+        width = (width if width is not None else 2.5 * projectile_diameter_mm(scene.projectile)) * 1e-3
+        if width > size:
+            raise ConfigError([("target.multiscale.cross_width_mm",
+                                f"the cross ({width * 1e3:.3g} mm) is wider than the ply (target.size_mm = {tgt.size_mm})")])
+        mesh, layout = multiscale_stack(spec, tgt.plies, size, width, h, membrane.thickness, tgt.clamp.kind, diameter)
+        extra_materials = [membrane]
     p = scene.projectile
     meshed = uses_mesh(p)
     off = np.array(p.offset_mm, dtype=float) * 1e-3
@@ -83,22 +102,53 @@ def plan(scene: Scene) -> Setup:
 
     velocity = velocity_direction(p) * p.velocity_m_s
     features = Features(
-        has_erosion=material.strength is not None,
+        has_erosion=any(mat.strength is not None for mat in [material] + extra_materials),
         has_contact=True,
-        has_self_contact=tgt.model == "meso" or tgt.plies > 1 or meshed,
+        has_self_contact=tgt.model != "macro" or tgt.plies > 1 or meshed,
         has_friction=scene.contact.friction > 0.0,
         has_prescribed=False,
-        has_bending=tgt.model == "meso" and tgt.meso.bending_scale > 0.0,
+        has_bending=tgt.model != "macro" and tgt.meso.bending_scale > 0.0,
         projectile_kind=kind,
         analytic_shape=None if meshed else shape.kind,
-        element_kinds=(("membrane_quad",) + (("bending_hinge",) if tgt.model == "meso" else ())
+        element_kinds=(("membrane_quad",) + (("bending_hinge",) if tgt.model != "macro" else ())
                        + (("hexahedron",) if kind == "mesh_elastic" else ())),
         force_assembly=scene.solver.force_assembly,
         fixed_time_step=scene.solver.time_step_us is not None,
         precision=scene.solver.precision,
-        quad_formulation=tgt.meso.formulation if tgt.model == "meso" else "one_point",
+        quad_formulation=tgt.meso.formulation if tgt.model != "macro" else "one_point",
     )
-    return Setup(mesh, material, shape, features, start, velocity)
+    quad_material = None
+    if extra_materials:  # multiscale: yarn quads use the yarn material, membrane quads the membrane's
+        quad_material = np.where(mesh.quad_yarn >= 0, 0, 1).astype(np.int32)
+    return Setup(mesh, material, shape, features, start, velocity, [material] + extra_materials, quad_material,
+                 layout)
+
+
+def multiscale_stack(spec, plies: int, size: float, width: float, membrane_size: float, membrane_thickness: float,
+                     clamp_kind: str, diameter: float | None):
+    """Multi-scale plies (geometry.multiscale) stacked at the weave's thickness, clamps applied:
+    circular: nodes outside the aperture fixed; four_edges / two_edges: nodes on the square's
+    edges (all / those at x = +-size/2) fixed. Returns (mesh, layout counts)."""
+    from .geometry.mesh import concatenate
+    from .geometry.multiscale import multiscale_ply
+
+    spacing = 2.0 * no_overlap_amplitude(spec) + spec.thickness
+    meshes, info = [], {}
+    for k in range(plies):
+        mesh, info = multiscale_ply(spec, size, width, membrane_size, ply=k, z0=k * spacing,
+                                    membrane_thickness=membrane_thickness)
+        x = mesh.node_position
+        if clamp_kind == "circular":
+            mesh.node_boundary[np.hypot(x[:, 0], x[:, 1]) > 0.5 * diameter * (1.0 + 1e-9)] = BoundaryKind.FIXED
+        elif clamp_kind != "free":
+            edge = np.abs(np.abs(x[:, 0]) - np.abs(x[:, 0]).max()) < 1e-9
+            if clamp_kind == "four_edges":
+                edge |= np.abs(np.abs(x[:, 1]) - np.abs(x[:, 1]).max()) < 1e-9
+            mesh.node_boundary[edge] = BoundaryKind.FIXED
+        meshes.append(mesh)
+    layout = dict(primary_yarns_per_side=info["primary_per_side"], cross_half_width_m=info["half_width"],
+                  meso_elements_per_ply=info["meso_elements"], macro_elements_per_ply=info["macro_elements"])
+    return concatenate(meshes), layout
 
 
 def woven_stack(spec, plies: int, size: float, clamp_kind: str, diameter: float | None):
@@ -175,7 +225,7 @@ def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
     from .state import State
 
     model = build_model(
-        setup.mesh, [setup.material], setup.features,
+        setup.mesh, setup.materials or [setup.material], setup.features, quad_material=setup.quad_material,
         hourglass_coefficient=scene.solver.hourglass_coefficient,
         projectile=setup.projectile if isinstance(setup.projectile, RigidShape) else None,
         solid=setup.projectile if isinstance(setup.projectile, SolidProjectile) else None,
@@ -408,6 +458,10 @@ class Runner:
         final["failure_time_s"] = fail_time
         tr = self.tracker
         notes = list(tr.notes)
+        from .geometry.projectile import diameter_note
+
+        if diameter_note(self.scene.projectile):
+            notes.append(diameter_note(self.scene.projectile))
         if m.features.fixed_time_step:
             ratio = float(s.dt_ratio_max[None])
             if ratio > 1.0:
@@ -501,7 +555,10 @@ class _Progress:
 def summary_line(result: RunResult) -> str:
     """The one-line summary the CLI prints."""
     s = result.summary
-    return (f"{result.loaded.scene.name}: impact {s['impact_velocity_m_s']:.1f} m/s -> residual "
+    kind = {"analytic_rigid": "rigid", "mesh_rigid": "rigid mesh", "mesh_elastic": "elastic"}.get(
+        s.get("projectile_kind"), "")
+    return (f"{result.loaded.scene.name} ({s.get('projectile', '')}, {kind}): impact "
+            f"{s['impact_velocity_m_s']:.1f} m/s -> residual "
             f"{s['residual_velocity_m_s']:.1f} m/s, {s['outcome']}, "
             f"{sum(s['eroded_per_ply'])} eroded elements, "
             + (f"{sum(s['broken_yarns_per_ply'])} broken yarns, " if s.get("broken_yarns_per_ply") else "")

@@ -85,9 +85,10 @@ def test_validate_cli_exit_status(tmp_path, capsys):
     good = tmp_path / "good.yaml"
     good.write_text(load_config().canonical_yaml)
     assert main(["validate", str(good)]) == 0
-    # a valid schema value the solver cannot run yet is still a named config error
-    assert main(["validate", str(good), "--set", "target.model=multiscale"]) == 2
-    assert "target.model" in capsys.readouterr().err
+    # values the schema accepts but the scene cannot use are still a named config error
+    assert main(["validate", str(good), "--set", "projectile.shape=conical", "--set", "projectile.caliber=.22",
+                 "--set", "projectile.representation=analytic"]) == 2
+    assert "projectile.representation" in capsys.readouterr().err
 
 
 def test_run_rejects_bad_override_before_starting(capsys):

@@ -198,3 +198,29 @@ def test_conical_tip_on_a_yarn_crossing_node_does_not_blow_up():
     assert s["perforated"] and 0.0 < s["residual_velocity_m_s"] < 400.0
     assert s["energy_balance_error"] < 0.05
     assert np.all(np.isfinite(r.history["projectile/velocity_m_s"]))
+
+
+MATRIX = [("sphere", None), ("fsp", ".22"), ("rcc", ".22"), ("rcc", ".30"), ("conical", ".22"), ("conical", ".30"),
+          ("spherical", ".22"), ("spherical", ".30")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("shape,caliber", MATRIX)
+@pytest.mark.parametrize("speed", [10.0, 400.0])
+def test_each_projectile_on_a_yarn_level_ply(shape, caliber, speed):
+    """Elastic projectiles on a 14 mm yarn-level patch: stopped at 10 m/s, perforated at 400 m/s."""
+    pick = ([f"projectile.caliber={caliber}", *STUDY] if caliber else []) + (
+        ["projectile.aim=yarn_gap"] if shape == "conical" else [])
+    r = simulator.run(meso_scene("target.size_mm=14", f"projectile.shape={shape}", "projectile.rigid=false",
+                                 f"projectile.velocity_m_s={speed}", "solver.end_time_us=300", *pick),
+                      progress=False)
+    s = r.summary
+    assert np.all(np.isfinite(r.history["energy/total_J"]))
+    assert s["energy_balance_error"] < 0.05
+    if speed < 100.0:
+        # stopped: rebounded, or (the .30 cone wedged into the yarn gap) still pressing in at
+        # under a tenth of its impact speed when the run ends
+        assert not s["perforated"] and s["residual_velocity_m_s"] < 0.1 * speed
+        assert s["outcome"] in ("rebounded", "resting") or s["broken_yarns_per_ply"] == [0]
+    else:
+        assert s["perforated"] and 0.0 < s["residual_velocity_m_s"] < speed

@@ -113,6 +113,14 @@ class MesoFidelity(Strict):
         description="smallest contact thickness at the yarn edges, as a fraction of the yarn thickness, -")
 
 
+class MultiscaleLayout(Strict):
+    """The multi-scale ply: a centre-cross of resolved yarns, membrane corners (target.element_size_mm)."""
+
+    cross_width_mm: Optional[float] = Field(
+        default=None, gt=0, le=2000,
+        description="least width of the centre-cross of resolved yarns, mm; null = 2.5 projectile diameters")
+
+
 class Target(Strict):
     """The fabric target: a stack of plies."""
 
@@ -121,7 +129,8 @@ class Target(Strict):
     plies: int = Field(default=1, ge=1, le=100, description="number of plies")
     size_mm: float = Field(gt=0, le=2000, description="side of the square ply, mm")
     element_size_mm: float = Field(
-        default=0.5, gt=0.01, le=20, description="membrane element edge length, mm")
+        default=0.5, gt=0.01, le=20,
+        description="membrane element edge length (macro plies; multiscale corners away from the cross), mm")
     fabric: Fabric
     membrane_material: Union[Literal["matched", "seed"], MembraneMaterial] = Field(
         default="matched",
@@ -132,7 +141,10 @@ class Target(Strict):
         description="multiplies the membrane strength: the macro model's calibration knob (its failure "
                     "at single elements under the projectile is mesh-sensitive), -")
     clamp: Clamp
-    meso: MesoFidelity = Field(default_factory=MesoFidelity, description="yarn-level mesh (target.model: meso)")
+    meso: MesoFidelity = Field(default_factory=MesoFidelity,
+                               description="yarn-level mesh (target.model: meso, and the cross of multiscale)")
+    multiscale: MultiscaleLayout = Field(default_factory=MultiscaleLayout,
+                                         description="centre-cross layout (target.model: multiscale)")
 
 
 # --------------------------------------------------------------------------- projectile
@@ -147,7 +159,8 @@ class Projectile(Strict):
     caliber: Optional[Literal[".22", ".30"]] = Field(
         default=None, description="calibre for fsp/rcc/conical/spherical: '.22' (5.58 mm) or '.30' (7.62 mm)")
     diameter_mm: Optional[float] = Field(
-        default=None, gt=0, le=100, description="diameter, mm; null = from the calibre")
+        default=None, gt=0, le=100,
+        description="diameter, mm (used when no calibre is given; a calibre sets the diameter)")
     length_mm: Optional[float] = Field(
         default=None, gt=0, le=200, description="overall length (cylinders), mm; null = default for the shape")
     edge_fillet_mm: float = Field(

@@ -1,8 +1,10 @@
-"""Eroding single-surface contact over all fabric elements: spatial hash, candidates, penalty.
+"""Eroding single-surface contact over all fabric elements and a meshed projectile's surface.
 
 Every live free node is checked against the live quad segments of other contact groups (a yarn
-is a group; a macro membrane ply is a group), so yarn-yarn and ply-ply contact come from one
-mechanism. Segments of eroded elements drop out at once (the alive flag is read every step).
+is a group; a macro membrane ply is a group; the projectile is a group), so yarn-yarn, ply-ply
+and projectile-fabric contact (both ways: fabric nodes on the projectile's faces, projectile
+nodes on the fabric's segments) come from one mechanism. Segments of eroded elements drop out
+at once (the alive flag is read every step).
 
 Broad phase (LS-DYNA style bucket sort): segment centroids are hashed into cells of size
 >= (segment reach + search radius); each node gathers the segments of the 27 cells around it
@@ -15,7 +17,10 @@ delta = h_node + h_segment(p) - |x - p| with the contact half thicknesses; force
 (x - p)/|x - p|, k = s m_eff / dt^2 with m_eff the reduced mass of node and segment point
 (soft-constraint stiffness that never lowers the time step). The segment nodes take the
 opposite force by the closest point's weights. Per node only the deepest segment of each of
-two contact groups acts, so a node over a shared edge is not pushed twice.
+two contact groups acts, so a node over a shared edge is not pushed twice. The projectile's
+faces are a solid's surface, not a shell: a node takes the nearest face with a signed distance
+(outward normals), overlap = h_node - signed distance, so a fabric node that got inside the
+steel is pushed back out rather than through (the projectiles are convex).
 Friction: Coulomb, mu * normal force against the relative tangential velocity, capped so that
 one step's friction impulse cannot reverse the sliding (stick).
 """
@@ -261,16 +266,18 @@ def closest_on_triangle(p, a, b, c):
 
 @ti.func
 def closest_on_quad(p, x0, x1, x2, x3):
-    """Closest point on a quad split along 0-2: (weights over the 4 corners, point)."""
+    """Closest point on a quad split along 0-2: (weights over the 4 corners, point). A triangle
+    (corner 3 = corner 2) is its first half only."""
     w1 = closest_on_triangle(p, x0, x1, x2)
     q1 = w1[0] * x0 + w1[1] * x1 + w1[2] * x2
-    w2 = closest_on_triangle(p, x0, x2, x3)
-    q2 = w2[0] * x0 + w2[1] * x2 + w2[2] * x3
     w = ti.Vector([w1[0], w1[1], w1[2], 0.0])
     q = q1
-    if (p - q2).norm_sqr() < (p - q1).norm_sqr():
-        w = ti.Vector([w2[0], 0.0, w2[1], w2[2]])
-        q = q2
+    if (x3 - x2).norm_sqr() > 0.0:
+        w2 = closest_on_triangle(p, x0, x2, x3)
+        q2 = w2[0] * x0 + w2[1] * x2 + w2[2] * x3
+        if (p - q2).norm_sqr() < (p - q1).norm_sqr():
+            w = ti.Vector([w2[0], 0.0, w2[1], w2[2]])
+            q = q2
     return w, q
 
 

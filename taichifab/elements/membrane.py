@@ -34,13 +34,19 @@ def fibre_point(model, i_m, p, q):
 
 @ti.func
 def report_stable_step(model, state, conn, u0, u1, u2, u3, i_m):
-    """atomic-min the element's L / c into state.dt_stable (current shape)."""
+    """atomic-min the element's L / c into state.dt_stable (current shape): L = A / longest edge
+    for a quad, 2 A / longest edge (the smallest altitude, LS-DYNA's choice) for a triangle
+    (corner 3 = corner 2); both are below the element's exact critical length (a lumped
+    constant-strain triangle: 0.816 h for an equilateral one against 2A/L = 0.866 h, so the 0.9
+    safety factor keeps it stable)."""
     x0 = model.node_ref[conn[0]] + u0
     x1 = model.node_ref[conn[1]] + u1
     x2 = model.node_ref[conn[2]] + u2
     x3 = model.node_ref[conn[3]] + u3
     area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
     edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
+    if conn[2] == conn[3]:
+        area *= 2.0
     ti.atomic_min(state.dt_stable[None], area / edge / model.mat_wave_speed[i_m])
 
 

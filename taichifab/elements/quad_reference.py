@@ -86,9 +86,12 @@ def gauss_reference(node_position: np.ndarray, conn: np.ndarray, ref: QuadRefere
 
 
 def lumped_mass(node_count: int, conn: np.ndarray, element_mass: np.ndarray) -> np.ndarray:
-    """Row-sum lumping: a quarter of each element's mass to each of its nodes, kg."""
+    """Row-sum lumping: a quarter of each element's mass to each of its nodes, kg; a third to
+    each corner of a triangle (a degenerate quad, corner 3 = corner 2)."""
     mass = np.zeros(node_count)
-    np.add.at(mass, conn.ravel(), np.repeat(element_mass / 4.0, 4))
+    tri = conn[:, 2] == conn[:, 3]
+    share = np.where(tri[:, None], np.array([1 / 3, 1 / 3, 1 / 3, 0.0]), 0.25) * np.asarray(element_mass)[:, None]
+    np.add.at(mass, conn.ravel(), share.ravel())
     return mass
 
 

@@ -63,6 +63,26 @@ class RigidShape:
         return (0.5 * m * r * r, m * (3 * r * r + length * length) / 12.0, m * (3 * r * r + length * length) / 12.0)
 
 
+def projectile_diameter_mm(p: Projectile) -> float:
+    """The diameter, mm: the calibre's when one is given (it wins over diameter_mm, so that
+    ``--set projectile.caliber=.30`` on a scene with a diameter means what it says), else diameter_mm."""
+    if p.caliber is not None:
+        return CALIBER_DIAMETER_MM[p.caliber]
+    if p.diameter_mm is None:
+        raise ConfigError([("projectile.diameter_mm", "required when projectile.caliber is not given")])
+    return p.diameter_mm
+
+
+def diameter_note(p: Projectile) -> str | None:
+    """A run note when a calibre overrides a different diameter_mm (else None)."""
+    if p.caliber is None or p.diameter_mm is None:
+        return None
+    d = FSP_DIMENSIONS_MM[p.caliber][0] if p.shape == "fsp" else CALIBER_DIAMETER_MM[p.caliber]
+    if abs(d - p.diameter_mm) < 1e-9:
+        return None
+    return f"projectile.diameter_mm = {p.diameter_mm:g} ignored: calibre {p.caliber} sets {d:g} mm"
+
+
 def uses_mesh(p: Projectile) -> bool:
     """Whether a projectile block asks for the hexahedral mesh (else the analytic shape)."""
     if p.representation == "mesh":
@@ -82,11 +102,7 @@ def rigid_shape(p: Projectile) -> RigidShape:
         raise ConfigError([("projectile.representation",
                             "the analytic cylinder flies along +z only; use 'mesh' (or 'auto') for yaw, "
                             "pitch or obliquity")])
-    diameter_mm = p.diameter_mm
-    if diameter_mm is None and p.caliber is not None:
-        diameter_mm = CALIBER_DIAMETER_MM[p.caliber]
-    if diameter_mm is None:
-        raise ConfigError([("projectile.diameter_mm", "required when projectile.caliber is not given")])
+    diameter_mm = projectile_diameter_mm(p)
     radius = 0.5e-3 * diameter_mm
     mass = p.mass_g * 1e-3
     if p.shape == "sphere":
@@ -148,7 +164,7 @@ def body_mesh(p: Projectile):
     if p.shape == "fsp":
         cal = p.caliber or ".22"
         d_mm, l_mm, land_mm = FSP_DIMENSIONS_MM[cal]
-        d = (p.diameter_mm or d_mm) * 1e-3
+        d = (d_mm if p.caliber is not None or p.diameter_mm is None else p.diameter_mm) * 1e-3
         length = p.length_mm * 1e-3 if p.length_mm is not None else l_mm * 1e-3 * d / (d_mm * 1e-3)
         land = land_mm * 1e-3 * d / (d_mm * 1e-3)
         try:
@@ -156,11 +172,7 @@ def body_mesh(p: Projectile):
         except ValueError as err:
             raise ConfigError([("projectile.length_mm", str(err))]) from None
         return mesh, f"FSP {cal} ({d * 1e3:.2f} mm)"
-    diameter_mm = p.diameter_mm
-    if diameter_mm is None and p.caliber is not None:
-        diameter_mm = CALIBER_DIAMETER_MM[p.caliber]
-    if diameter_mm is None:
-        raise ConfigError([("projectile.diameter_mm", "required when projectile.caliber is not given")])
+    diameter_mm = projectile_diameter_mm(p)
     d = diameter_mm * 1e-3
     if p.shape == "sphere":
         return pm.sphere_mesh(d, n=4 * r), f"sphere {diameter_mm:g} mm"

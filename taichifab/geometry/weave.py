@@ -113,11 +113,13 @@ def no_overlap_amplitude(spec: WeaveSpec, samples: int = 401) -> float:
 
 
 def plain_weave(spec: WeaveSpec, size: float, shape: str = "square", ply: int = 0, z0: float = 0.0,
-                clamp_radius: float | None = None) -> Weave:
+                clamp_radius: float | None = None, partial: tuple[int, float] | None = None) -> Weave:
     """Mesh a plain-weave patch of side (or diameter) ``size`` (m) centred on the origin.
 
     A crossover sits at the origin. shape 'square' or 'circle' (yarns clipped to the circle).
-    With clamp_radius, nodes farther than it from the origin are fixed.
+    With clamp_radius, nodes farther than it from the origin are fixed. partial = (n, b): only
+    the yarns |index| <= n run the full length, the others run from -b to b along themselves
+    (the multi-scale centre-cross, geometry.multiscale).
     """
     if shape not in ("square", "circle"):
         raise ValueError("shape must be 'square' or 'circle'")
@@ -140,9 +142,13 @@ def plain_weave(spec: WeaveSpec, size: float, shape: str = "square", ply: int = 
             half_len = size / 2.0
             if shape == "circle":
                 half_len = math.sqrt(max((size / 2.0) ** 2 - off * off, 0.0))
-            n_along = max(2, 2 * int(round(half_len / dl)))  # even: a node on every crest
-            along = np.linspace(-n_along * dl / 2.0, n_along * dl / 2.0, n_along + 1)
             index = int(round(off / s))
+            if partial is not None and abs(index) > partial[0]:
+                n_along = max(1, int(round(2.0 * partial[1] / dl)))  # ends exactly at +-b
+                along = np.linspace(-partial[1], partial[1], n_along + 1)
+            else:
+                n_along = max(2, 2 * int(round(half_len / dl)))  # even: a node on every crest
+                along = np.linspace(-n_along * dl / 2.0, n_along * dl / 2.0, n_along + 1)
             phase = math.pi * index + (math.pi if direction == WEFT else 0.0)
             zc = z0 + amp * np.cos(math.pi * along / s + phase)
             A, E = np.meshgrid(along, eta, indexing="ij")  # (n_along+1, n_across+1)
@@ -224,7 +230,7 @@ def broken_yarns(mesh: FabricMesh, quad_alive: np.ndarray) -> np.ndarray:
     """Ids of yarns broken somewhere: every element across the width at some station eroded."""
     if mesh.quad_yarn is None:
         return np.zeros(0, dtype=np.int32)
-    dead = ~quad_alive.astype(bool)
+    dead = ~quad_alive.astype(bool) & (mesh.quad_yarn >= 0)  # membrane elements (-1) are no yarn
     yarn = mesh.quad_yarn[dead]
     station = mesh.quad_station[dead]
     if yarn.size == 0:
