@@ -128,18 +128,26 @@ def multiscale_stack(spec, plies: int, size: float, width: float, membrane_size:
                      clamp_kind: str, diameter: float | None):
     """Multi-scale plies (geometry.multiscale) stacked at the weave's thickness, clamps applied:
     circular: nodes outside the aperture fixed; four_edges / two_edges: nodes on the square's
-    edges (all / those at x = +-size/2) fixed. Returns (mesh, layout counts)."""
-    from .geometry.mesh import concatenate
+    edges (all / those at x = +-size/2) fixed. A circular clamp keeps a square one span wider
+    than the aperture and drops the elements with every node clamped (they never move).
+    Returns (mesh, layout counts)."""
+    from .geometry.mesh import concatenate, select_quads
     from .geometry.multiscale import multiscale_ply
 
     spacing = 2.0 * no_overlap_amplitude(spec) + spec.thickness
     meshes, info = [], {}
+    if clamp_kind == "circular":
+        size = min(size, diameter + 2.0 * spec.span)
     for k in range(plies):
         mesh, info = multiscale_ply(spec, size, width, membrane_size, ply=k, z0=k * spacing,
                                     membrane_thickness=membrane_thickness)
         x = mesh.node_position
         if clamp_kind == "circular":
             mesh.node_boundary[np.hypot(x[:, 0], x[:, 1]) > 0.5 * diameter * (1.0 + 1e-9)] = BoundaryKind.FIXED
+            moving = np.any(mesh.node_boundary[mesh.quad_conn] != BoundaryKind.FIXED, axis=1)
+            mesh = select_quads(mesh, moving)
+            info = dict(info, meso_elements=int(np.sum(mesh.quad_yarn >= 0)),
+                        macro_elements=int(np.sum(mesh.quad_yarn < 0)))
         elif clamp_kind != "free":
             edge = np.abs(np.abs(x[:, 0]) - np.abs(x[:, 0]).max()) < 1e-9
             if clamp_kind == "four_edges":

@@ -514,6 +514,12 @@ CASES["hex_patch_test"] = case_hex_patch_test
 CASES["steel_bar_wave_speed"] = case_steel_bar_wave_speed
 CASES["hertz_contact_time"] = case_hertz_contact_time
 
+from .verification_multiscale import (case_interface_reflection_matched,  # noqa: E402
+                                      case_interface_reflection_seed)
+
+CASES["interface_reflection_matched"] = case_interface_reflection_matched
+CASES["interface_reflection_seed"] = case_interface_reflection_seed
+
 
 def run_cases(arch: str = "cpu", only: list[str] | None = None) -> Report:
     from .errors import ConfigError

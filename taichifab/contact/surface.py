@@ -37,6 +37,7 @@ HASH_PRIMES = (73856093, 19349663, 83492791)
 
 
 SOLID_GROUP = 1 << 30  # contact group of a meshed projectile's surface and nodes
+YARN_GROUP_STRIDE = 100000  # a yarn's group is ply * stride + yarn id; a membrane ply's is -(ply + 1)
 
 
 @ti.data_oriented
@@ -73,30 +74,43 @@ class SurfaceContact:
         x = model.node_ref_np[seg_conn]
         reach = float(np.max(np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2)))
         h_max = float(np.max(model.node_half_thickness_np))
-        self.margin = float(margin if margin is not None else max(2.0 * h_max, 0.25 * reach))
+        # rebuild margin: from the typical (median) segment, so a few large or thick segments (a
+        # projectile's faces, membrane corners) do not inflate every candidate list
+        h_typical = float(np.median(model.node_half_thickness_np[seg_conn].max(axis=1)))
+        r_typical = float(np.median(np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2).max(axis=1)))
+        self.margin = float(margin if margin is not None else max(2.0 * h_typical, 0.25 * r_typical))
         self.search_radius = 2.0 * h_max + self.margin
-        self.cell_size = reach + self.search_radius
+        self.cell_size = 1.1 * reach + self.search_radius  # >= any segment's bound + h_node + margin
         self.reach = reach
         self.h_max = h_max
+        seg_radius = np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2).max(axis=1)
+        seg_bound = 1.1 * seg_radius + model.node_half_thickness_np[seg_conn].max(axis=1)
         if capacity is None:
             # segment centroids within the reach of a node: three layers (the crossing yarn, the
-            # node's neighbours, the next ply) at one centroid per smallest segment area; twice that
+            # node's neighbours, the next ply) at one centroid per small segment area; twice that
             seg_area = 0.5 * np.linalg.norm(np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]), axis=1)
-            density = 1.0 / float(np.min(seg_area))
-            capacity = int(np.clip(np.ceil(2 * 3 * np.pi * self.cell_size**2 * density), 16, 512))
+            density = 1.0 / float(np.percentile(seg_area, 10))  # not the smallest: one sliver is not the mesh
+            radius = float(np.percentile(seg_bound, 90)) + h_max + self.margin
+            capacity = int(np.clip(np.ceil(2 * 3 * np.pi * radius**2 * density), 16, 512))
         self.capacity = int(capacity)
         self.penalty_scale = float(penalty_scale)
         self.friction = float(friction)
         s_count = max(self.segment_count, 1)
         self.table_size = 1 << max(10, int(math.ceil(math.log2(2 * s_count))))
         node_group = np.full(n, -(10**6), dtype=np.int32)
-        node_group[seg_conn.ravel()] = np.repeat(seg_group, 4)
+        # a node shared by a yarn end and a multi-scale membrane takes the yarn's group (so it
+        # still meets the crossing yarns): membrane groups first, yarn groups over them
+        for pick in (seg_group < 0, seg_group >= 0):
+            node_group[seg_conn[pick].ravel()] = np.repeat(seg_group[pick], 4)
         node_group[model.fabric_node_count:] = SOLID_GROUP  # interior solid nodes too: never against own faces
         self.seg_conn = ti.Vector.field(4, ti.i32, shape=s_count)
         self.seg_quad = ti.field(ti.i32, shape=s_count)
         self.seg_group = ti.field(ti.i32, shape=s_count)
         self.node_group = ti.field(ti.i32, shape=n)
+        # each segment's own reach: 10 % over its reference radius (stretch) plus its thickest node
+        self.seg_bound = ti.field(backend.real, shape=s_count)
         if self.segment_count:
+            backend.load(self.seg_bound, seg_bound)
             backend.load(self.seg_conn, seg_conn)
             backend.load(self.seg_quad, seg_quad)
             backend.load(self.seg_group, seg_group)
@@ -134,6 +148,20 @@ def _hash(c, table_size):
 @ti.func
 def _position(model, state, i_n):
     return state.node_pos[i_n]  # x = X + u, kept by the integrator for the contact kernels
+
+
+@ti.func
+def may_touch(node_group, segment_group):
+    """Whether a node of one contact group may touch a segment of another: never its own group;
+    never a yarn against the membrane of its own ply (they meet edge to edge at the multi-scale
+    interface, sharing nodes, and in-plane neighbours there lie within each other's thickness)."""
+    ok = node_group != segment_group
+    if ok and node_group < SOLID_GROUP and segment_group < SOLID_GROUP:
+        if node_group < 0 and segment_group >= 0:
+            ok = -node_group - 1 != segment_group // YARN_GROUP_STRIDE
+        elif segment_group < 0 and node_group >= 0:
+            ok = -segment_group - 1 != node_group // YARN_GROUP_STRIDE
+    return ok
 
 
 @ti.func
@@ -185,7 +213,7 @@ def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template()):
 @ti.kernel
 def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.template(), erosion: ti.template()):
     """Candidate segments of every live free node; remember the displacement at the build."""
-    reach = sc.cell_size  # centroid distance bound: segment reach + search radius
+    margin = sc.margin
     for i_n in range(model.node_count):
         count = 0
         sc.disp_at_build[i_n] = state.node_disp[i_n]
@@ -194,6 +222,7 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
             live = live and state.node_alive[i_n] != 0
         if live:
             x = _position(model, state, i_n)
+            h_n = model.node_half_thickness[i_n]
             c0 = _cell(x, sc.cell_size)
             group = sc.node_group[i_n]
             buckets = ti.Vector([0] * 27)
@@ -207,7 +236,10 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
                 if not repeated:
                     for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
                         i_e = sc.bucket_items[k]
-                        if sc.seg_group[i_e] != group and (sc.seg_centre[i_e] - x).norm_sqr() < reach * reach:
+                        # within reach until the next build: the segment's own bound, the node's
+                        # half thickness and the margin (both move at most margin / 2 until then)
+                        reach = sc.seg_bound[i_e] + h_n + margin
+                        if may_touch(group, sc.seg_group[i_e]) and (sc.seg_centre[i_e] - x).norm_sqr() < reach * reach:
                             if count < sc.capacity:
                                 sc.candidates[i_n, count] = i_e
                                 count += 1
@@ -339,7 +371,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
             solid_signed = 0.0
             solid_w = ti.Vector([0.0, 0.0, 0.0, 0.0])
             solid_n = ti.Vector([0.0, 0.0, 1.0])
-            cull = sc.reach + h_n + sc.h_max  # no segment farther than this from its centre can touch
+            cull_slack = h_n + 0.0  # no segment farther than its bound + h_n from its centre can touch
             for j in range(sc.candidate_count[i_n]):
                 i_e = sc.candidates[i_n, j]
                 conn = sc.seg_conn[i_e]
@@ -347,6 +379,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                 p1 = _position(model, state, conn[1])
                 p2 = _position(model, state, conn[2])
                 p3 = _position(model, state, conn[3])
+                cull = sc.seg_bound[i_e] + cull_slack
                 if _segment_alive(state, sc, i_e) and (0.25 * (p0 + p1 + p2 + p3) - x).norm_sqr() < cull * cull:
                     w, q = closest_on_quad(x, p0, p1, p2, p3)
                     dist = (x - q).norm()
@@ -426,5 +459,5 @@ def contact_groups(mesh) -> np.ndarray:
     groups = -(mesh.quad_ply.astype(np.int64) + 1)
     if mesh.quad_yarn is not None:
         yarn = mesh.quad_yarn >= 0
-        groups[yarn] = mesh.quad_ply[yarn].astype(np.int64) * 100000 + mesh.quad_yarn[yarn]
+        groups[yarn] = mesh.quad_ply[yarn].astype(np.int64) * YARN_GROUP_STRIDE + mesh.quad_yarn[yarn]
     return groups.astype(np.int32)

@@ -101,3 +101,24 @@ def concatenate(meshes: list[FabricMesh]) -> FabricMesh:
         quad_station=optional("quad_station"),
         quad_across=optional("quad_across"),
     )
+
+
+def select_quads(mesh: FabricMesh, keep: np.ndarray) -> FabricMesh:
+    """The sub-mesh of the quads ``keep`` (bool (E,)), with only the nodes they use."""
+    used = np.unique(mesh.quad_conn[keep])
+    remap = -np.ones(mesh.node_count, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+
+    def nodes(a):
+        return None if a is None else a[used]
+
+    def quads(a):
+        return None if a is None else a[keep]
+
+    return FabricMesh(
+        node_position=mesh.node_position[used], node_ply=mesh.node_ply[used], node_boundary=mesh.node_boundary[used],
+        node_prescribed_velocity=mesh.node_prescribed_velocity[used],
+        quad_conn=remap[mesh.quad_conn[keep]].astype(np.int32), quad_ply=mesh.quad_ply[keep],
+        quad_axis=mesh.quad_axis[keep], node_thickness=nodes(mesh.node_thickness),
+        node_contact_thickness=nodes(mesh.node_contact_thickness), quad_yarn=quads(mesh.quad_yarn),
+        quad_station=quads(mesh.quad_station), quad_across=quads(mesh.quad_across))

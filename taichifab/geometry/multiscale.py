@@ -63,9 +63,20 @@ def _corner_points(b: float, half: float, x_edge: np.ndarray, y_edge: np.ndarray
     # not (b, b): the gaps meet there, and the corner point would make a sliver with the first
     # yarn ends; the notch left (half a gap squared) is empty fabric anyway
     pts.append(np.array([[b, half], [half, b], [half, half]]))
-    p = np.concatenate(pts)
-    _, keep = np.unique(np.round(p / (1e-6 * h_fine)).astype(np.int64), axis=0, return_index=True)
-    return p[np.sort(keep)]
+    # keep the yarn-end edges as they are; drop any other point closer than half the fine
+    # spacing to a point kept before it (near-coincident points make slivers)
+    from scipy.spatial import cKDTree
+
+    kept = np.concatenate(pts[:2])
+    for group in pts[2:]:
+        if len(group) == 0:
+            continue
+        d, _ = cKDTree(kept).query(group)
+        group = group[d > 0.5 * h_fine]
+        if len(group):
+            kept = np.concatenate([kept, group])
+    _, keep = np.unique(np.round(kept / (1e-6 * h_fine)).astype(np.int64), axis=0, return_index=True)
+    return kept[np.sort(keep)]
 
 
 def _smooth(points: np.ndarray, tri: np.ndarray, fixed: np.ndarray, sweeps: int = 6) -> np.ndarray:

@@ -1,0 +1,75 @@
+"""The multi-scale ply: layout, shared nodes, element counts, interface reflection, meso agreement."""
+
+import numpy as np
+import pytest
+
+from taichifab import simulator
+from taichifab.config import load_config
+from taichifab.geometry.multiscale import multiscale_ply, primary_count
+from taichifab.homogenise import weave_spec
+from taichifab.verification_multiscale import interface_reflection
+
+from conftest import meso_scene
+
+
+def _spec(across=2, per_span=3):
+    return weave_spec(load_config().scene.target.fabric, across, per_span)
+
+
+def test_cross_is_wide_enough_and_ends_meet_the_membrane_in_its_plane():
+    spec = _spec()
+    mesh, info = multiscale_ply(spec, 30e-3, 14e-3, 0.4e-3, membrane_thickness=0.23e-3)
+    n, b = info["primary_per_side"], info["half_width"]
+    assert 2 * b >= 14e-3 and primary_count(spec, 14e-3) == n
+    membrane = mesh.quad_yarn < 0
+    yarn_nodes = np.unique(mesh.quad_conn[~membrane])
+    membrane_nodes = np.unique(mesh.quad_conn[membrane])
+    shared = np.intersect1d(yarn_nodes, membrane_nodes)
+    x = mesh.node_position[shared]
+    # every shared node is a yarn end on the cross boundary, in the membrane's plane
+    on_edge = np.isclose(np.abs(x[:, 0]), b) | np.isclose(np.abs(x[:, 1]), b)
+    assert shared.size > 0 and np.all(on_edge) and np.abs(x[:, 2]).max() < 1e-12
+    # and every yarn end on that boundary is shared (no yarn end left hanging at a corner)
+    p = mesh.node_position[yarn_nodes]
+    ends = yarn_nodes[(np.isclose(np.abs(p[:, 0]), b) & (np.abs(p[:, 1]) > b + 1e-9))
+                      | (np.isclose(np.abs(p[:, 1]), b) & (np.abs(p[:, 0]) > b + 1e-9))]
+    assert np.all(np.isin(ends, shared))
+    # the corners are covered exactly once (areas add up; a gap-sized notch at each inner corner)
+    xm = mesh.node_position[mesh.quad_conn[membrane]]
+    area = 0.5 * np.abs(np.cross(xm[:, 1] - xm[:, 0], xm[:, 2] - xm[:, 0])[:, 2])
+    corner = 4 * (15e-3 - b) ** 2
+    assert area.sum() == pytest.approx(corner, rel=1e-3)
+    assert np.all(mesh.quad_conn[membrane, 2] == mesh.quad_conn[membrane, 3])  # triangles
+
+
+def test_reference_fidelity_element_counts():
+    """checks.md: reference multi-scale ply 227,003 elements (187,272 meso + 39,731 macro)."""
+    mesh, info = multiscale_ply(_spec(6, 7), 52e-3, 2.5 * 5.56e-3, 0.3e-3, membrane_thickness=0.23e-3)
+    assert info["meso_elements"] == pytest.approx(187272, rel=0.05)
+    assert info["meso_elements"] + info["macro_elements"] == pytest.approx(227003, rel=0.05)
+
+
+def test_interface_reflection_matched_and_seed():
+    matched = interface_reflection("matched")
+    assert matched["reflected"] <= 0.05
+    assert matched["reflected"] == pytest.approx(matched["theory"], rel=0.25)
+    assert abs(matched["energy_change"]) < 1e-3
+    seed = interface_reflection("seed")
+    assert seed["reflected"] == pytest.approx(seed["theory"], rel=0.25)
+
+
+def test_multiscale_agrees_with_full_meso_on_a_small_scene():
+    # 22 mm circular clamp, 200 m/s: meso 188.2 m/s and 11 broken yarns, multiscale 189.1 m/s and 10
+    common = ["target.size_mm=24", "target.clamp.kind=circular", "target.clamp.diameter_mm=22",
+              "projectile.velocity_m_s=200", "solver.end_time_us=40", "target.multiscale.cross_width_mm=9",
+              "target.element_size_mm=0.5"]
+    runs = {m: simulator.run(meso_scene(*common, f"target.model={m}"), progress=False) for m in ("meso", "multiscale")}
+    meso, multi = runs["meso"].summary, runs["multiscale"].summary
+    assert multi["residual_velocity_m_s"] == pytest.approx(meso["residual_velocity_m_s"], rel=0.05)
+    assert multi["element_count"] < meso["element_count"]
+    assert multi["energy_balance_error"] < 0.02
+    assert multi["broken_yarns_per_ply"][0] == pytest.approx(meso["broken_yarns_per_ply"][0], abs=3)
+    # the yarns broke under the projectile, not at the cross boundary (yarn ends on the membrane)
+    mesh = runs["multiscale"].setup.mesh
+    dead = runs["multiscale"].final["eroded_elements"]
+    assert np.all(np.hypot(*mesh.node_position[mesh.quad_conn[dead]].mean(axis=1)[:, :2].T) < 4e-3)
