@@ -1,7 +1,8 @@
 """Command line: ``taichifab run | validate | verify`` (also ``python -m taichifab``).
 
-Exit status: 0 success; 2 invalid scene or arguments (message names the key path); 3 the
-simulation had to stop (instability, NaN; the message names the knob to change).
+Exit status: 0 success; 1 a scene check failed (``run --check``); 2 invalid scene or arguments
+(message names the key path); 3 the simulation had to stop (instability, NaN; the message names
+the knob to change).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-images", action="store_true", help="skip the PNG images")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--json", action="store_true", help="print the summary as JSON instead of one line")
+    run.add_argument("--check", action="store_true", help="evaluate the scene's checks: block (exit 1 on a failure)")
 
     val = sub.add_parser("validate", help="check a scene without running it")
     val.add_argument("config", help="scene YAML file")
@@ -68,8 +70,10 @@ def _run(args) -> int:
     from .config import load_config
 
     loaded = load_config(args.config, args.overrides)
-    setup = simulator.plan(loaded.scene)  # scene-level checks before Taichi starts
     out = args.out or Path("out") / loaded.scene.name
+    if loaded.scene.projectile.velocities_m_s:
+        return _run_list(args, loaded, out)
+    setup = simulator.plan(loaded.scene)  # scene-level checks before Taichi starts
     want_images = loaded.scene.output.images and not args.no_images
     frames, on_frame = [], None
     if loaded.scene.output.frames:
@@ -98,7 +102,43 @@ def _run(args) -> int:
         for note in result.notes:
             print(f"  note: {note}")
         print(f"  wrote {path}" + (f" and {len(images)} images" if images else ""))
+    if args.check:
+        return _report_checks(loaded.scene.checks, [result.summary])
     return 0
+
+
+def _run_list(args, loaded, out: Path) -> int:
+    from .velocity_list import run_velocity_list
+
+    simulator_plan_check(loaded)
+    rows = run_velocity_list(loaded, args.config, list(args.overrides), out, args.quiet, args.arch, args.no_images)
+    print(f"{loaded.scene.name}: {len(rows)} velocities, table in {out / 'velocities.csv'}")
+    for s in rows:
+        print(f"  {float(s['impact_velocity_m_s']):7.1f} m/s -> {float(s['residual_velocity_m_s']):7.1f} m/s  {s['outcome']}")
+    if args.check:
+        return _report_checks(loaded.scene.checks, rows)
+    return 0
+
+
+def simulator_plan_check(loaded) -> None:
+    """Scene-level checks (mesh, projectile) before any run of a list starts."""
+    from . import simulator
+
+    simulator.plan(loaded.scene)
+
+
+def _report_checks(checks, summaries) -> int:
+    from .velocity_list import evaluate_checks
+
+    if not checks:
+        print("  no checks: in this scene")
+        return 0
+    failed = 0
+    for s in summaries:
+        for name, passed, detail in evaluate_checks(checks, s):
+            failed += not passed
+            print(f"  check {'PASS' if passed else 'FAIL'}  {name}: {detail}")
+    return 1 if failed else 0
 
 
 def _validate(args) -> int:
@@ -108,7 +148,10 @@ def _validate(args) -> int:
     loaded = load_config(args.config, args.overrides)
     setup = simulator.plan(loaded.scene)
     print(f"{args.config}: valid scene '{loaded.scene.name}' (config hash {loaded.config_hash}); "
-          f"{setup.mesh.quad_count} elements, {setup.mesh.node_count} nodes, {setup.mesh.ply_count} plies")
+          f"{setup.mesh.quad_count} elements, {setup.mesh.node_count} nodes, {setup.mesh.ply_count} plies"
+          + (f" (per ply: {setup.layout['meso_elements_per_ply']} meso + {setup.layout['macro_elements_per_ply']} "
+             f"macro elements, {2 * setup.layout['primary_yarns_per_side'] + 1} primary yarns each way)"
+             if setup.layout else ""))
     return 0
 
 

@@ -20,6 +20,9 @@ result.h5 layout (SI units, names carry units):
   /final/{node_reference_m, node_displacement_m, node_alive, node_ply, node_boundary,
           quad_connectivity, quad_ply, quad_alive}
   /final/projectile/{node_reference_m, node_displacement_m, hexahedra} for a meshed projectile
+  /damage/ply_k attrs perforation_time_s (NaN: not perforated); root attr perforation_time_per_ply_s
+  /profiles/t_NN (attrs time_s): {warp, weft}_position_m__uz_m (n, 2), the last ply's cross-sections
+    through the impact point at output.profile_times_us
   attrs projectile (label), projectile_kind (analytic_rigid, mesh_rigid, mesh_elastic)
   /model attrs: material_* (the ply material, SI) and feature_* (the feature record)
 """
@@ -66,6 +69,7 @@ def write_result(out_dir: str | Path, result) -> Path:
         a["element_count"] = s["element_count"]
         a["node_count"] = s["node_count"]
         a["projectile"] = s.get("projectile", "")
+        a["projectile_mass_kg"] = s.get("projectile_mass_kg", float("nan"))
         a["projectile_kind"] = s.get("projectile_kind", "")
         a["max_deflection_m"] = s["max_deflection_m"]
         a["notes"] = json.dumps(result.notes)
@@ -82,6 +86,17 @@ def write_result(out_dir: str | Path, result) -> Path:
                 ids = np.asarray(result.final["broken_yarns"][k], dtype=np.int32)
                 ply.create_dataset("broken_yarn_ids", data=ids)
                 ply.attrs["broken_yarns"] = len(ids)
+        a["perforation_time_per_ply_s"] = np.asarray(s.get("perforation_time_per_ply_s", []), dtype=float)
+        for k, t in enumerate(s.get("perforation_time_per_ply_s", [])):
+            dmg[f"ply_{k + 1}"].attrs["perforation_time_s"] = t
+        if result.final.get("profiles"):
+            prof = h5.create_group("profiles")
+            prof.attrs["ply"] = int(result.final["node_ply"].max()) + 1
+            for i, (t, p) in enumerate(result.final["profiles"]):
+                g = prof.create_group(f"t_{i:02d}")
+                g.attrs["time_s"] = t
+                for name, values in p.items():
+                    g.create_dataset(f"{name}_position_m__uz_m", data=values)
         fin = h5.create_group("final")
         for name in ("node_reference_m", "node_displacement_m", "node_alive", "node_ply", "node_boundary",
                      "quad_connectivity", "quad_ply", "quad_alive"):

@@ -267,6 +267,8 @@ class Runner:
         self.on_frame = on_frame
         frames = scene.output.frames if on_frame is not None else 0
         self.frame_times = [scene.solver.end_time_us * 1e-6 * k / frames for k in range(frames)] if frames else []
+        self.profile_times = sorted(t * 1e-6 for t in scene.output.profile_times_us)
+        self.profiles: list[tuple[float, dict]] = []
         self.integrator = Integrator(model, state, surface)
         self.tracker = OutcomeTracker()
         self.rows: list[dict] = []
@@ -293,6 +295,9 @@ class Runner:
                     self.integrator.step(want_energy=True)
                     row = self._record(t, fabric_probe)
                     next_out += interval
+                    while self.profile_times and t >= self.profile_times[0]:
+                        self.profile_times.pop(0)
+                        self.profiles.append((t, self._profile()))
                     if self.frame_times and t >= self.frame_times[0]:
                         self.frame_times.pop(0)
                         self._frame(t)
@@ -325,8 +330,12 @@ class Runner:
         probe = self._probe.to_numpy()
         eroded_j = float(s.eroded_energy[None])
         blocking = int(probe[0])
+        per_ply = np.full(m.ply_count, blocking, dtype=np.int64)  # no erosion yet: every ply in the way
         if blocking and eroded_j > 0.0:
-            blocking = self._blocking_attached(shape)
+            per_ply = self._blocking_attached(shape)
+            blocking = int(per_ply.sum())
+        elif not blocking:
+            per_ply[:] = 0
         ke = s.part_kinetic.to_numpy()
         ie = s.part_internal.to_numpy()
         hg = s.part_hourglass.to_numpy()
@@ -339,7 +348,7 @@ class Runner:
             time=t, ke=ke, ie=ie, hg=hg, momentum=momentum, pos=pos, vel=vel, force=force,
             contact_J=-float(s.contact_work[None]), friction_J=float(s.friction_work[None]),
             eroded_J=float(s.eroded_energy[None]), external_J=float(s.external_work[None]),
-            contact_nodes=int(s.contact_nodes[None]), blocking_nodes=blocking,
+            contact_nodes=int(s.contact_nodes[None]), blocking_nodes=blocking, blocking_per_ply=per_ply,
             max_deflection=float(probe[1]), impact_disp=disp, dt=float(s.dt[None]))
         s.contact_nodes[None] = 0
         total = float(ke.sum() + ie.sum() + hg.sum()) + row["contact_J"] + row["eroded_J"]
@@ -366,8 +375,8 @@ class Runner:
                 f"({self.scene.solver.energy_error_limit * 100:.0f}%): the integration is unstable; {hint}")
         return row
 
-    def _blocking_attached(self, shape) -> int:
-        """Live fabric nodes in the projectile's way that are still connected to the clamp.
+    def _blocking_attached(self, shape) -> np.ndarray:
+        """Live fabric nodes in the projectile's way that are still connected to the clamp, per ply.
 
         Connectivity through live elements only (contact does not hold fabric together), from
         scipy's connected components; recomputed only when an element has eroded since.
@@ -397,7 +406,24 @@ class Runner:
         live = s.node_alive.to_numpy()[:nf].astype(bool) & (m.mesh.node_boundary != BoundaryKind.FIXED)
         in_way = (live & self._attached & (np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1]) < reach)
                   & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_proj))
-        return int(in_way.sum())
+        return np.bincount(m.mesh.node_ply[in_way], minlength=m.ply_count)
+
+    def _profile(self) -> dict:
+        """The last ply's warp (along x, nodes near y = 0) and weft (along y, near x = 0)
+        cross-sections through the impact point: {direction: (N, 2) in-plane position, u_z}, m."""
+        m, s = self.model, self.state
+        nf = m.fabric_node_count
+        last = m.mesh.node_ply == m.ply_count - 1
+        x = m.mesh.node_position
+        u = s.node_disp.to_numpy()[:nf]
+        alive = s.node_alive.to_numpy()[:nf].astype(bool)
+        near = float(np.min(np.diff(np.unique(np.round(x[last, 0], 9))))) if last.sum() > 1 else 1e-3
+        out = {}
+        for name, along, across in (("warp", 0, 1), ("weft", 1, 0)):
+            sel = np.flatnonzero(last & alive & (np.abs(x[:, across] + u[:, across]) < max(near, 0.1e-3)))
+            order = sel[np.argsort(x[sel, along] + u[sel, along])]
+            out[name] = np.column_stack([x[order, along] + u[order, along], u[order, 2]])
+        return out
 
     def _frame(self, t: float) -> None:
         self.on_frame(t, self.state.node_disp.to_numpy()[:self.model.fabric_node_count].astype(np.float64),
@@ -430,6 +456,13 @@ class Runner:
             "energy/balance_error": np.array([r["balance_error"] for r in rows]),
             "back_face/max_node_deflection_m": np.array([r["max_deflection"] for r in rows]),
         }
+        blocking = np.array([r["blocking_per_ply"] for r in rows])
+        touched = np.array([r["contact_nodes"] > 0 for r in rows])
+        first_touch = int(np.argmax(touched)) if touched.any() else len(rows)
+        perforation_times = []
+        for k in range(plies):
+            clear = np.flatnonzero(blocking[first_touch:, k] == 0)
+            perforation_times.append(float(rows[first_touch + clear[0]]["time"]) if clear.size else float("nan"))
         for k in range(plies):
             hist[f"energy/ply_{k + 1}/kinetic_J"] = np.array([r["ke"][k] for r in rows])
             hist[f"energy/ply_{k + 1}/internal_J"] = np.array([r["ie"][k] for r in rows])
@@ -482,8 +515,10 @@ class Runner:
                 in_ply = m.mesh.quad_ply == k
                 broken.append(broken_yarns(_select_quads(m.mesh, in_ply), alive[in_ply]).tolist())
         final["broken_yarns"] = broken
+        final["profiles"] = self.profiles
         summary = dict(
-            impact_velocity_m_s=float(self.setup.projectile_velocity[2]),
+            impact_velocity_m_s=float(np.linalg.norm(self.setup.projectile_velocity)),
+            projectile_mass_kg=float(self.setup.projectile.mass),
             residual_velocity_m_s=float(tr.residual_velocity),
             perforated=tr.decided == Outcome.PERFORATED,
             outcome=tr.decided.value,
@@ -501,6 +536,7 @@ class Runner:
             projectile_elements=int(len(m.solid.mesh.hexes)) if m.solid is not None else 0,
             node_count=int(m.node_count),
             max_deflection_m=_peak_deflection(hist, plies),
+            perforation_time_per_ply_s=perforation_times,
         )
         return RunResult(loaded, self.setup, hist, final, summary, notes, dict(self.integrator.launch_counts))
 

@@ -47,11 +47,30 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -
     source = Path(path) if path is not None else None
     raw = _read_yaml(source if source is not None else DEFAULT_SCENE, key="CONFIG")
     raw = _resolve_refs(raw, (source or DEFAULT_SCENE).parent, trail=())
-    for item in overrides:
-        _apply_override(raw, item)
+    _apply_overrides(raw, list(overrides))
     scene = validate(raw)
     canonical = canonical_yaml(scene)
     return LoadedScene(scene, canonical, config_hash(canonical), source)
+
+
+def _apply_overrides(raw: dict, overrides: list[str]) -> None:
+    """--set overrides, with a scene's fidelity in between: first the overrides of ``fidelity``
+    itself, then the chosen fidelity's own overrides, then every other --set (which win)."""
+    first = [o for o in overrides if o.split("=", 1)[0].strip() == "fidelity"]
+    for item in first:
+        _apply_override(raw, item)
+    choice = raw.get("fidelity") if isinstance(raw, dict) else None
+    if choice is not None:
+        table = raw.get("fidelities") or {}
+        if choice not in table:
+            raise ConfigError([("fidelity", f"{choice!r} is not one of this scene's fidelities; allowed: "
+                                            f"{', '.join(map(repr, table)) or 'none defined'}")])
+        for key, value in (table[choice] or {}).items():
+            _apply_override(raw, f"{key}={yaml.safe_dump(value, default_flow_style=True).strip()}"
+                            if not isinstance(value, str) else f"{key}={value}")
+    for item in overrides:
+        if item not in first:
+            _apply_override(raw, item)
 
 
 def load_config_text(text: str, overrides: Iterable[str] = ()) -> LoadedScene:

@@ -8,7 +8,7 @@ quantities from them (matched membrane moduli, projectile geometry) happens in
 
 from __future__ import annotations
 
-from typing import Literal, Optional, Union
+from typing import Any, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -167,6 +167,8 @@ class Projectile(Strict):
         default=0.2, ge=0, le=10, description="edge fillet radius of a flat nose (rcc), mm")
     mass_g: float = Field(gt=0, le=1000, description="projectile mass, g")
     velocity_m_s: float = Field(gt=0, le=3000, description="impact velocity, m/s")
+    velocities_m_s: Optional[list[float]] = Field(
+        default=None, description="a velocity list: taichifab run runs each (one process each) and tabulates them")
     rigid: bool = Field(default=True, description="rigid body (true) or elastic solid (false)")
     representation: Literal["auto", "analytic", "mesh"] = Field(
         default="auto",
@@ -256,6 +258,25 @@ class Output(Strict):
         default=0, ge=0, le=1000,
         description="mesh frames over the run, written as a VTU series with a ParaView .pvd index and, "
                     "with images, an animated GIF; 0 = the final state only")
+    profile_times_us: list[float] = Field(
+        default_factory=list,
+        description="times at which the last ply's warp and weft cross-section profiles through the impact "
+                    "point are kept (result.h5 /profiles), us")
+
+
+CHECK_QUANTITIES = ("residual_velocity_m_s", "perforated", "outcome", "max_deflection_m", "energy_balance_error",
+                    "broken_yarns", "eroded_elements", "dissipated_energy_J")
+
+
+class Check(Strict):
+    """One expectation on a run's summary, evaluated by ``taichifab run --check``."""
+
+    name: str = Field(description="what the check stands for, for the report")
+    quantity: Literal[CHECK_QUANTITIES] = Field(description="summary quantity: " + ", ".join(CHECK_QUANTITIES))
+    op: Literal["<", "<=", ">", ">=", "==", "!="] = Field(description="comparison of the quantity with value")
+    value: Union[float, bool, str] = Field(description="the value compared against")
+    velocity_m_s: Optional[float] = Field(
+        default=None, gt=0, description="the run (of a velocity list) it applies to; null = every run")
 
 
 class Scene(Strict):
@@ -263,6 +284,13 @@ class Scene(Strict):
 
     name: str = Field(default="scene", description="scene name, for reports")
     description: str = Field(default="", description="free text")
+    fidelity: Optional[str] = Field(
+        default=None, description="the entry of fidelities applied to this scene (quick, standard, reference)")
+    fidelities: dict[str, dict[str, Any]] = Field(
+        default_factory=dict,
+        description="named sets of dotted-key overrides (e.g. quick: {target.size_mm: 20}), applied when "
+                    "fidelity names one; --set keys still win")
+    checks: list[Check] = Field(default_factory=list, description="expectations for taichifab run --check")
     target: Target
     projectile: Projectile
     contact: Contact = Field(default_factory=Contact)

@@ -1,0 +1,24 @@
+# Ply-count study: 7 plies, 52 mm square clamped on four edges, .22 FSP at the centre, about
+# ten velocities for V0 / V100 / V50. A prediction.
+name: plies_7
+description: "ply-count study: 7 S706 plies, four edges clamped, .22 FSP at the centre (prediction)"
+fidelity: standard
+fidelities:
+  quick: {target.size_mm: 16, target.multiscale.cross_width_mm: 9, target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.6, projectile.velocities_m_s: [500], solver.end_time_us: 20}
+  standard: {target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.5}
+  reference: {target.meso.elements_across: 6, target.meso.elements_per_span: 7, target.element_size_mm: 0.3}
+target:
+  model: multiscale
+  plies: 7
+  size_mm: 52
+  fabric: {$ref: fabric/kevlar_s706}
+  clamp: {kind: four_edges}
+  meso: {elements_across: 2, elements_per_span: 3}
+projectile:
+  $ref: projectile/fsp_22
+  velocity_m_s: 300
+  velocities_m_s: [150, 200, 250, 300, 350, 400, 450, 500, 550, 600]
+contact: {friction: 0.2}
+solver: {end_time_us: 250, precision: f32}
+checks:
+  - {name: "energy balance closes", quantity: energy_balance_error, op: "<", value: 0.05}

@@ -1,0 +1,30 @@
+# Projectile-shape study: 10 plies, 52 mm square clamped on four edges, conical nose at .30 calibre,
+# 1.1 g (density set from the geometry), 150-550 m/s. A prediction.
+# Conical noses aim at the gap between four yarns (a sharp tip on a node is a numerical trap).
+name: tenply_conical_30
+description: "projectile study: 10 S706 plies, four edges clamped, conical .30 1.1 g (prediction)"
+fidelity: standard
+fidelities:
+  quick: {target.size_mm: 18, target.multiscale.cross_width_mm: 12, target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.6, projectile.velocities_m_s: [550], solver.end_time_us: 20}
+  standard: {target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.5}
+  reference: {target.meso.elements_across: 6, target.meso.elements_per_span: 7, target.element_size_mm: 0.3}
+target:
+  model: multiscale
+  plies: 10
+  size_mm: 52
+  fabric: {$ref: fabric/kevlar_s706}
+  clamp: {kind: four_edges}
+  meso: {elements_across: 2, elements_per_span: 3}
+projectile:
+  shape: conical
+  caliber: ".30"
+  mass_g: 1.1
+  rigid: false
+  velocity_m_s: 300
+  aim: yarn_gap
+  material: {$ref: material/steel}
+  velocities_m_s: [150, 200, 250, 300, 350, 400, 450, 500, 550]
+contact: {friction: 0.2}
+solver: {end_time_us: 250, precision: f32}
+checks:
+  - {name: "energy balance closes", quantity: energy_balance_error, op: "<", value: 0.05}

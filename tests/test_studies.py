@@ -1,0 +1,68 @@
+"""Ply stacks, per-ply results, velocity lists with resume, scene checks, the shipped scenes."""
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from taichifab import simulator
+from taichifab.cli import main
+from taichifab.config import load_config
+
+CONFIGS = sorted(Path(__file__).resolve().parents[1].glob("configs/*.yaml"))
+STUDY_SCENES = [p for p in CONFIGS if not p.name.startswith("single_ply")]  # (all validate: test_config)
+
+
+def test_three_ply_stack_perforates_in_order_and_energies_add_up():
+    r = simulator.run(load_config("configs/plies_3.yaml", ["fidelity=quick", "projectile.velocities_m_s=null",
+                                                           "projectile.velocity_m_s=600", "solver.end_time_us=30",
+                                                           "output.images=false", "output.profile_times_us=[1, 2]"]),
+                      progress=False)
+    s, h = r.summary, r.history
+    assert np.all(np.isfinite(h["energy/total_J"]))
+    parts = sum(h[f"energy/ply_{k}/{e}"] for k in (1, 2, 3) for e in ("kinetic_J", "internal_J", "hourglass_J"))
+    parts = parts + h["energy/projectile/kinetic_J"] + h["energy/projectile/internal_J"] + h["energy/projectile/hourglass_J"]
+    total = h["energy/total_J"] - h["energy/contact_J"] - h["energy/eroded_J"]
+    assert np.allclose(parts, total, rtol=1e-9, atol=1e-12)  # per-part accounts sum to the total
+    assert s["energy_balance_error"] < 0.05
+    times = s["perforation_time_per_ply_s"]
+    assert s["perforated"] and np.all(np.isfinite(times))
+    assert times[0] <= times[1] <= times[2]  # from the impact side
+    assert len(r.final["profiles"]) == 2 and r.final["profiles"][1][1]["warp"].shape[1] == 2
+
+
+def test_velocity_list_table_resume_and_checks(tmp_path, capsys):
+    args = ["run", "--set", "target.size_mm=14", "--set", "target.element_size_mm=0.5",
+            "--set", "target.clamp.diameter_mm=12", "--set", "solver.end_time_us=60", "--set", "output.images=false",
+            "--set", "projectile.velocities_m_s=[60, 300]", "--out", str(tmp_path), "--quiet",
+            "--set", 'checks=[{name: stops, quantity: perforated, op: "==", value: false, velocity_m_s: 60}, '
+                     '{name: perforates, quantity: perforated, op: "==", value: true, velocity_m_s: 300}, '
+                     '{name: impossible, quantity: residual_velocity_m_s, op: ">", value: 1000}]']
+    assert main(args + ["--check"]) == 1  # the impossible check fails
+    out = capsys.readouterr().out
+    assert "check PASS  stops" in out and "check PASS  perforates" in out and "check FAIL  impossible" in out
+    table = (tmp_path / "velocities.csv").read_text().splitlines()
+    assert len(table) == 3 and table[1].startswith("60,") and ",True," in table[2]
+    with h5py.File(tmp_path / "v_300" / "result.h5") as h5:
+        assert float(h5.attrs["residual_velocity_m_s"]) > 0
+    # a second call finds both runs complete and does not run them again
+    assert main(args) == 0
+    assert capsys.readouterr().out.count("already done") == 2
+
+
+def test_fidelity_overrides_and_errors(capsys):
+    quick = load_config("configs/yu_single_ply.yaml", ["fidelity=quick"]).scene
+    assert quick.target.size_mm == 24 and quick.projectile.velocities_m_s == [200]
+    ref = load_config("configs/yu_single_ply.yaml", ["fidelity=reference", "target.meso.elements_across=4"]).scene
+    assert ref.target.meso.elements_per_span == 7 and ref.target.meso.elements_across == 4  # --set wins
+    assert main(["validate", "configs/yu_single_ply.yaml", "--set", "fidelity=huge"]) == 2
+    assert "fidelity" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", STUDY_SCENES, ids=[p.stem for p in STUDY_SCENES])
+def test_every_shipped_scene_runs_at_quick_fidelity(path, tmp_path):
+    assert main(["run", str(path), "--set", "fidelity=quick", "--out", str(tmp_path), "--quiet", "--no-images",
+                 "--check"]) in (0, 1)
+    assert (tmp_path / "velocities.csv").exists()
