@@ -90,8 +90,10 @@ class SurfaceContact:
             # node's neighbours, the next ply) at one centroid per small segment area; twice that
             seg_area = 0.5 * np.linalg.norm(np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]), axis=1)
             density = 1.0 / float(np.percentile(seg_area, 10))  # not the smallest: one sliver is not the mesh
+            # (plies pressed together under a projectile bring two more layers, its faces one)
             radius = float(np.percentile(seg_bound, 90)) + h_max + self.margin
-            capacity = int(np.clip(np.ceil(2 * 3 * np.pi * radius**2 * density), 16, 512))
+            layers = 3 + (2 if model.ply_count > 1 else 0) + (1 if self.has_solid else 0)
+            capacity = int(np.clip(np.ceil(2 * layers * np.pi * radius**2 * density), 16, 512))
         self.capacity = int(capacity)
         self.penalty_scale = float(penalty_scale)
         self.friction = float(friction)
