@@ -3,6 +3,10 @@
 from .backend import ti
 from .geometry.mesh import BoundaryKind
 
+# fabric counts as outrunning the projectile (flung debris) only when faster than it by this much
+OUTRUN_ABS_M_S = 5.0  # m/s
+OUTRUN_REL = 0.05  # of the projectile's speed
+
 
 @ti.kernel
 def fabric_probe(model: ti.template(), state: ti.template(), erosion: ti.template(),
@@ -11,13 +15,16 @@ def fabric_probe(model: ti.template(), state: ti.template(), erosion: ti.templat
 
     out[0] = number of live fabric nodes that could still stop the projectile: inside its
     footprint (radius + 1 mm about the shot line through its centre), ahead of its rear, and
-    not outrunning it along +z (debris flung ahead faster than the projectile cannot stop it);
+    not outrunning it along +z (debris flung ahead faster than the projectile cannot stop it;
+    fabric carried on a flat nose moves at the projectile's speed, give or take the contact's
+    bounce, and still counts: outrunning means faster by OUTRUN_MARGIN);
     out[1] = largest |u_z| of a live free node, m.
     """
     out[0] = 0.0
     out[1] = 0.0
     centre = state.projectile_pos[None]
     v_proj = state.projectile_vel[None][2]
+    v_out = v_proj + OUTRUN_ABS_M_S + OUTRUN_REL * ti.abs(v_proj)
     reach = radius + 1e-3
     for i_n in range(model.fabric_node_count):
         live = model.node_boundary[i_n] != BoundaryKind.FIXED
@@ -28,7 +35,7 @@ def fabric_probe(model: ti.template(), state: ti.template(), erosion: ti.templat
             dx = x[0] - centre[0]
             dy = x[1] - centre[1]
             if (dx * dx + dy * dy < reach * reach and x[2] > centre[2] - rear_extent
-                    and ti.f64(state.node_vel[i_n][2]) < v_proj):
+                    and ti.f64(state.node_vel[i_n][2]) < v_out):
                 out[0] += 1.0
             ti.atomic_max(out[1], ti.f64(ti.abs(state.node_disp[i_n][2])))
 

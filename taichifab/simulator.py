@@ -149,9 +149,12 @@ def multiscale_stack(spec, plies: int, size: float, width: float, membrane_size:
             info = dict(info, meso_elements=int(np.sum(mesh.quad_yarn >= 0)),
                         macro_elements=int(np.sum(mesh.quad_yarn < 0)))
         elif clamp_kind != "free":
-            edge = np.abs(np.abs(x[:, 0]) - np.abs(x[:, 0]).max()) < 1e-9
+            # the full-length yarns end within half an element of the edge (their stations are
+            # whole elements from the centre), the membrane corners exactly on it: clamp both
+            tol = 0.6 * spec.span / spec.elements_per_span
+            edge = np.abs(x[:, 0]) > np.abs(x[:, 0]).max() - tol
             if clamp_kind == "four_edges":
-                edge |= np.abs(np.abs(x[:, 1]) - np.abs(x[:, 1]).max()) < 1e-9
+                edge |= np.abs(x[:, 1]) > np.abs(x[:, 1]).max() - tol
             mesh.node_boundary[edge] = BoundaryKind.FIXED
         meshes.append(mesh)
     layout = dict(primary_yarns_per_side=info["primary_per_side"], cross_half_width_m=info["half_width"],
@@ -401,11 +404,14 @@ class Runner:
         x = m.mesh.node_position + s.node_disp.to_numpy()[:nf]
         v = s.node_vel.to_numpy()[:nf, 2]
         centre = np.asarray(s.projectile_pos[None].to_numpy(), dtype=float)
+        from .probes import OUTRUN_ABS_M_S, OUTRUN_REL
+
         v_proj = float(s.projectile_vel[None][2])
+        v_out = v_proj + OUTRUN_ABS_M_S + OUTRUN_REL * abs(v_proj)
         reach = shape.radius + 1e-3
         live = s.node_alive.to_numpy()[:nf].astype(bool) & (m.mesh.node_boundary != BoundaryKind.FIXED)
         in_way = (live & self._attached & (np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1]) < reach)
-                  & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_proj))
+                  & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_out))
         return np.bincount(m.mesh.node_ply[in_way], minlength=m.ply_count)
 
     def _profile(self) -> dict:
