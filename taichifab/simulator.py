@@ -332,13 +332,13 @@ class Runner:
         fabric_probe(m, s, m.features.has_erosion, shape.radius, shape.rear_extent, self._probe)
         probe = self._probe.to_numpy()
         eroded_j = float(s.eroded_energy[None])
-        blocking = int(probe[0])
-        per_ply = np.full(m.ply_count, blocking, dtype=np.int64)  # no erosion yet: every ply in the way
-        if blocking and eroded_j > 0.0:
-            per_ply = self._blocking_attached(shape)
-            blocking = int(per_ply.sum())
-        elif not blocking:
-            per_ply[:] = 0
+        blocking = int(probe[0])  # fabric in the projectile's way (attached or not)
+        per_ply = np.zeros(m.ply_count, dtype=np.int64)  # attached fabric of each ply ahead of the nose
+        if blocking:
+            in_way = self._blocking_attached(shape)
+            per_ply = self._ahead_per_ply
+            if eroded_j > 0.0:  # only erosion can detach fabric from the clamp
+                blocking = int(in_way.sum())
         ke = s.part_kinetic.to_numpy()
         ie = s.part_internal.to_numpy()
         hg = s.part_hourglass.to_numpy()
@@ -410,8 +410,11 @@ class Runner:
         v_out = v_proj + OUTRUN_ABS_M_S + OUTRUN_REL * abs(v_proj)
         reach = shape.radius + 1e-3
         live = s.node_alive.to_numpy()[:nf].astype(bool) & (m.mesh.node_boundary != BoundaryKind.FIXED)
-        in_way = (live & self._attached & (np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1]) < reach)
-                  & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_out))
+        lateral = np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1])
+        in_way = (live & self._attached & (lateral < reach) & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_out))
+        # a ply is pierced once none of its attached fabric lies ahead of the nose under the projectile
+        ahead = live & self._attached & (lateral < shape.radius) & (x[:, 2] > centre[2] + shape.front_extent)
+        self._ahead_per_ply = np.bincount(m.mesh.node_ply[ahead], minlength=m.ply_count)
         return np.bincount(m.mesh.node_ply[in_way], minlength=m.ply_count)
 
     def _profile(self) -> dict:
