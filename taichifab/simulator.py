@@ -46,10 +46,7 @@ def plan(scene: Scene) -> Setup:
                             f"aperture ({tgt.clamp.diameter_mm} mm) larger than the ply (target.size_mm = {tgt.size_mm})")])
     extra_materials, layout = [], {}
     if tgt.model == "macro":
-        material = resolve_membrane(tgt.fabric, tgt.membrane_material)
-        if material.strength is not None and tgt.membrane_strength_scale != 1.0:
-            material = dataclasses.replace(material, strength=material.strength * tgt.membrane_strength_scale,
-                                           label=f"{material.label} x{tgt.membrane_strength_scale:g} strength")
+        material = _target_membrane(tgt)
         if size / h > 4000:
             raise ConfigError([("target.element_size_mm", "more than 4000 elements along a side; raise it")])
         mesh = ply_stack(tgt.plies, material.thickness, size=size, element_size=h,
@@ -65,10 +62,7 @@ def plan(scene: Scene) -> Setup:
         mesh = woven_stack(spec, tgt.plies, size, tgt.clamp.kind, diameter)
     else:  # multiscale
         material = yarn_material(tgt.fabric)
-        membrane = resolve_membrane(tgt.fabric, tgt.membrane_material)
-        if membrane.strength is not None and tgt.membrane_strength_scale != 1.0:
-            membrane = dataclasses.replace(membrane, strength=membrane.strength * tgt.membrane_strength_scale,
-                                           label=f"{membrane.label} x{tgt.membrane_strength_scale:g} strength")
+        membrane = _target_membrane(tgt)
         m = tgt.meso
         spec = dataclasses.replace(weave_spec(tgt.fabric, m.elements_across, m.elements_per_span, m.section),
                                    contact_min_fraction=m.contact_min_thickness_fraction)
@@ -122,6 +116,15 @@ def plan(scene: Scene) -> Setup:
         quad_material = np.where(mesh.quad_yarn >= 0, 0, 1).astype(np.int32)
     return Setup(mesh, material, shape, features, start, velocity, [material] + extra_materials, quad_material,
                  layout)
+
+
+def _target_membrane(tgt) -> MembraneProps:
+    """The target's membrane material with target.membrane_strength_scale applied."""
+    material = resolve_membrane(tgt.fabric, tgt.membrane_material)
+    if material.strength is not None and tgt.membrane_strength_scale != 1.0:
+        material = dataclasses.replace(material, strength=material.strength * tgt.membrane_strength_scale,
+                                       label=f"{material.label} x{tgt.membrane_strength_scale:g} strength")
+    return material
 
 
 def multiscale_stack(spec, plies: int, size: float, width: float, membrane_size: float, membrane_thickness: float,
