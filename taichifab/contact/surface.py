@@ -373,7 +373,6 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
             solid_signed = 0.0
             solid_w = ti.Vector([0.0, 0.0, 0.0, 0.0])
             solid_n = ti.Vector([0.0, 0.0, 1.0])
-            cull_slack = h_n + 0.0  # no segment farther than its bound + h_n from its centre can touch
             for j in range(sc.candidate_count[i_n]):
                 i_e = sc.candidates[i_n, j]
                 conn = sc.seg_conn[i_e]
@@ -381,7 +380,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                 p1 = _position(model, state, conn[1])
                 p2 = _position(model, state, conn[2])
                 p3 = _position(model, state, conn[3])
-                cull = sc.seg_bound[i_e] + cull_slack
+                cull = sc.seg_bound[i_e] + h_n  # no segment farther than its bound + h_n from its centre can touch
                 if _segment_alive(state, sc, i_e) and (0.25 * (p0 + p1 + p2 + p3) - x).norm_sqr() < cull * cull:
                     w, q = closest_on_quad(x, p0, p1, p2, p3)
                     dist = (x - q).norm()
