@@ -160,14 +160,97 @@ def yarn_damage_map(result, path: str | Path, plies: list[int] | None = None, zo
     return _save(fig, plt, path, dpi=120)
 
 
+def profile_plot(result, path: str | Path) -> Path:
+    """The last ply's warp (along x through the impact point) and weft (along y) cross-sections
+    at the kept times (output.profile_times_us): out-of-plane displacement against position, mm."""
+    plt = _pyplot()
+    profiles = result.final["profiles"]
+    n_ply = int(result.final["node_ply"].max()) + 1
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), sharey=True)
+    colours = plt.cm.viridis(np.linspace(0.0, 0.9, len(profiles)))
+    for ax, name in zip(axes, ("warp", "weft")):
+        for (t, p), c in zip(profiles, colours):
+            ax.plot(p[name][:, 0] * 1e3, p[name][:, 1] * 1e3, color=c, lw=1.2, label=f"{t * 1e6:.0f} us")
+        ax.set_xlabel(f"position along the {'warp (x)' if name == 'warp' else 'weft (y)'} (mm)")
+        ax.set_title(f"ply {n_ply}: {name} cross-section through the impact point")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("out-of-plane displacement (mm, + along the shot)")
+    axes[0].invert_yaxis()  # the shot goes down the page
+    axes[1].legend(fontsize=8, title="time")
+    s = result.summary
+    fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s, {s['outcome']}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, plt, path)
+
+
+def back_face_view(result, path: str | Path) -> Path:
+    """The last ply (the back face) at the final state: a top view with contour lines of the
+    out-of-plane displacement (a woven ply's cone is a square pyramid, its contours squares
+    with corners on the yarn directions) and a perspective view, over the square that holds
+    the cone (|u_z| above 5 % of the largest) plus a margin."""
+    import matplotlib.tri as mtri
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    plt = _pyplot()
+    f = result.final
+    last = int(f["node_ply"].max())
+    sel = np.flatnonzero(f["quad_ply"] == last)
+    conn = f["quad_connectivity"][sel][f["quad_alive"].astype(bool)[sel]]
+    x = (f["node_reference_m"] + f["node_displacement_m"]) * 1e3
+    w = f["node_displacement_m"][:, 2] * 1e3
+    used = np.unique(conn)
+    w_max = max(1e-6, float(np.max(np.abs(w[used]))))
+    cone = used[np.abs(w[used]) > 0.05 * w_max]
+    reach = 1.25 * float(np.max(np.abs(x[cone, :2]))) if cone.size else float(np.max(np.abs(x[used, :2])))
+    conn = conn[np.all(np.abs(x[conn].mean(axis=1)[:, :2]) < reach, axis=1)]
+    fig = plt.figure(figsize=(13, 5.6))
+    # top view: both triangles of each quad (degenerate ones, the multi-scale triangles' fourth
+    # corner, dropped), filled contours and lines
+    tri = np.concatenate([conn[:, [0, 1, 2]], conn[:, [0, 2, 3]]])
+    p = x[tri][:, :, :2]
+    area = 0.5 * np.abs((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+                        - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+    tri = tri[area > 1e-9]
+    triang = mtri.Triangulation(x[:, 0], x[:, 1], tri)
+    ax = fig.add_subplot(1, 2, 1)
+    levels = np.linspace(0.0, w_max, 11)
+    filled = ax.tricontourf(triang, np.abs(w), levels=levels, cmap="viridis")
+    ax.tricontour(triang, np.abs(w), levels=levels[1:-1], colors="k", linewidths=0.5)
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
+    _plan_view(ax)
+    ax.set_title(f"ply {last + 1} (back face): |u_z|, contours every {w_max / 10:.2f} mm")
+    fig.colorbar(filled, ax=ax, label="out-of-plane displacement (mm)", shrink=0.85)
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    polys = x[conn].copy()
+    polys[:, :, 2] = -polys[:, :, 2]  # the bulge downwards, the way the shot goes
+    colour = plt.cm.viridis(np.clip(np.abs(w[conn]).mean(axis=1) / w_max, 0.0, 1.0))
+    ax3.add_collection3d(Poly3DCollection(polys, facecolors=colour, edgecolors="none"))
+    ax3.set_xlim(-reach, reach)
+    ax3.set_ylim(-reach, reach)
+    ax3.set_zlim(-1.05 * w_max, 0.05 * w_max)
+    ax3.set_box_aspect((1.0, 1.0, 0.5))
+    ax3.view_init(elev=-32, azim=-60)  # from behind the target: the bulge comes at the viewer
+    ax3.set_xlabel("x, warp (mm)")
+    ax3.set_ylabel("y, weft (mm)")
+    ax3.set_zlabel("-u_z (mm)")
+    s = result.summary
+    fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s, {s['outcome']}, state at "
+                 f"{s['decision_time_s'] * 1e6:.1f} us; largest deflection {w_max:.2f} mm", fontsize=10)
+    return _save(fig, plt, path, dpi=110)
+
+
 def write_images(out_dir: str | Path, result) -> list[Path]:
     """All images of a run into ``out_dir``."""
     out = Path(out_dir)
-    images = [displacement_map(result, out / "displacement.png"), history_plot(result, out / "history.png")]
+    images = [displacement_map(result, out / "displacement.png"), history_plot(result, out / "history.png"),
+              back_face_view(result, out / "back_face.png")]
     if result.setup.mesh.quad_yarn is not None:
         images.append(yarn_damage_map(result, out / "yarn_damage.png"))
         reach = 2.0 * result.setup.projectile.radius * 1e3
         images.append(yarn_damage_map(result, out / "yarn_damage_zoom.png", zoom_mm=reach))
+    if result.final.get("profiles"):
+        images.append(profile_plot(result, out / "profiles.png"))
     return images
 
 

@@ -402,6 +402,7 @@ class Runner:
             _, label = connected_components(graph, directed=False)
             fixed = m.mesh.node_boundary == BoundaryKind.FIXED
             self._attached = np.isin(label, np.unique(label[fixed])) if fixed.any() else np.ones(nf, bool)
+            self._load_path = self._attached & _on_intact_yarn(m.mesh, alive, nf)
             self._components_alive = n_alive
         nf = m.fabric_node_count
         x = m.mesh.node_position + s.node_disp.to_numpy()[:nf]
@@ -415,8 +416,10 @@ class Runner:
         live = s.node_alive.to_numpy()[:nf].astype(bool) & (m.mesh.node_boundary != BoundaryKind.FIXED)
         lateral = np.hypot(x[:, 0] - centre[0], x[:, 1] - centre[1])
         in_way = (live & self._attached & (lateral < reach) & (x[:, 2] > centre[2] - shape.rear_extent) & (v < v_out))
-        # a ply is pierced once none of its attached fabric lies ahead of the nose under the projectile
-        ahead = live & self._attached & (lateral < shape.radius) & (x[:, 2] > centre[2] + shape.front_extent)
+        # a ply is pierced once none of its load paths lies ahead of the nose under the projectile:
+        # attached fabric of unbroken yarns (a broken yarn's tail, though still attached at its
+        # clamped end, carries no tension across the nose), or of the membrane
+        ahead = live & self._load_path & (lateral < shape.radius) & (x[:, 2] > centre[2] + shape.front_extent)
         self._ahead_per_ply = np.bincount(m.mesh.node_ply[ahead], minlength=m.ply_count)
         return np.bincount(m.mesh.node_ply[in_way], minlength=m.ply_count)
 
@@ -551,6 +554,24 @@ class Runner:
             perforation_time_per_ply_s=perforation_times,
         )
         return RunResult(loaded, self.setup, hist, final, summary, notes, dict(self.integrator.launch_counts))
+
+
+def _on_intact_yarn(mesh, quad_alive: np.ndarray, node_count: int) -> np.ndarray:
+    """Nodes on a live element of a yarn not broken anywhere (weave.broken_yarns, per ply), or
+    on a live membrane element; every node of a model without yarns."""
+    if mesh.quad_yarn is None:
+        return np.ones(node_count, dtype=bool)
+    from .geometry.weave import broken_yarns
+
+    intact = quad_alive.copy()
+    for k in np.unique(mesh.quad_ply):
+        in_ply = np.flatnonzero(mesh.quad_ply == k)
+        broken = broken_yarns(_select_quads(mesh, in_ply), quad_alive[in_ply])
+        if broken.size:
+            intact[in_ply[np.isin(mesh.quad_yarn[in_ply], broken)]] = False
+    out = np.zeros(node_count, dtype=bool)
+    out[mesh.quad_conn[intact].ravel()] = True
+    return out
 
 
 def _select_quads(mesh, keep: np.ndarray):

@@ -21,7 +21,7 @@ def test_run_writes_the_result_contract(tmp_path, capsys):
     assert status == 0
     line = capsys.readouterr().out
     assert "residual" in line and "m/s" in line
-    assert sorted(p.name for p in out.iterdir()) == ["displacement.png", "final.vtu", "history.png", "result.h5"]
+    assert sorted(p.name for p in out.iterdir()) == ["back_face.png", "displacement.png", "final.vtu", "history.png", "result.h5"]
     with h5py.File(out / "result.h5") as h5:
         a = h5.attrs
         for key in ("impact_velocity_m_s", "residual_velocity_m_s", "perforated", "config_yaml", "config_hash",

@@ -14,10 +14,11 @@ CONFIGS = sorted(Path(__file__).resolve().parents[1].glob("configs/*.yaml"))
 STUDY_SCENES = [p for p in CONFIGS if not p.name.startswith("single_ply")]  # (all validate: test_config)
 
 
-def test_three_ply_stack_perforates_in_order_and_energies_add_up():
+def test_three_ply_stack_perforates_from_the_front_and_energies_add_up():
     r = simulator.run(load_config("configs/plies_3.yaml", ["fidelity=quick", "projectile.velocities_m_s=null",
-                                                           "projectile.velocity_m_s=600", "solver.end_time_us=30",
-                                                           "output.images=false", "output.profile_times_us=[1, 2]"]),
+                                                           "projectile.velocity_m_s=600", "solver.end_time_us=15",
+                                                           "solver.output_interval_us=0.1", "output.images=false",
+                                                           "output.profile_times_us=[1, 2]"]),
                       progress=False)
     s, h = r.summary, r.history
     assert np.all(np.isfinite(h["energy/total_J"]))
@@ -26,12 +27,14 @@ def test_three_ply_stack_perforates_in_order_and_energies_add_up():
     total = h["energy/total_J"] - h["energy/contact_J"] - h["energy/eroded_J"]
     assert np.allclose(parts, total, rtol=1e-9, atol=1e-12)  # per-part accounts sum to the total
     assert s["energy_balance_error"] < 0.05
-    times = np.array(s["perforation_time_per_ply_s"])
-    assert s["perforated"] and np.all(np.isfinite(times))
-    # pierced one after another within a few microseconds. NOT asserted: the order. At 600 m/s on
-    # this 16 mm quick patch the last ply's hole opens about 1 us before the nose clears plies 1
-    # and 2, whose fabric rides ahead of the nose as a cap until it tears free (open finding).
-    assert times.max() - times.min() < 3e-6
+    t1, t2, t3 = s["perforation_time_per_ply_s"]
+    assert np.all(np.isfinite([t1, t2, t3])) and s["residual_velocity_m_s"] > 500
+    # the back ply goes last, well after the two in front. Those two break within a fraction of a
+    # microsecond of each other, in either order: the flat face of the FSP loads them together
+    # (measured 2.5 / 2.2 / 3.9 us here; on a 24 mm patch 6.7 / 7.1 / 8.5 us at 400 m/s and
+    # 11.8 / 11.2 / 12.5 us at 300 m/s), so their order is not asserted
+    assert t3 > max(t1, t2) + 0.5e-6
+    assert abs(t1 - t2) < 1e-6
     assert len(r.final["profiles"]) == 2 and r.final["profiles"][1][1]["warp"].shape[1] == 2
 
 

@@ -33,50 +33,75 @@ def primary_count(spec: WeaveSpec, band_width: float) -> int:
 
 
 def _corner_points(b: float, half: float, x_edge: np.ndarray, y_edge: np.ndarray, h_fine: float, h: float):
-    """Graded points of the corner [b, half]^2: the given boundary nodes on x = b (their y values
-    y_edge) and y = b (x_edge), rows parallel to those edges whose spacing grows by 1.5 per row
-    up to h, then a square grid of spacing h; the outer edges at spacing h (or finer near b)."""
-    pts = [np.column_stack([np.full(len(y_edge), b), y_edge]), np.column_stack([x_edge, np.full(len(x_edge), b)])]
-    # outer edges x = half and y = half: spacing grading like the rows
-    d = 0.0
-    spacing = h_fine
-    rows = []
+    """Graded points of the corner [b, half]^2 and which of them stay where they are.
+
+    The given boundary nodes on x = b (their y values y_edge) and y = b (x_edge); a first row
+    parallel to each of those edges, 0.87 h_fine in, with one point between each pair of
+    neighbouring edge nodes, so that the triangles on the yarn ends are near-equilateral (their
+    smallest altitude, which sets the stable step, about 0.8 of the edge spacing); then rows
+    whose spacing grows by 1.5 per row up to h, then a square grid of spacing h; the outer edges
+    at spacing h (or finer near b). The rows within 2.5 h_fine of the inner edges are pinned (not
+    smoothed): smoothing skewed the triangles between the first two rows, and the multi-scale
+    ply's stable step was set there (0.70 of the yarns' at 2 x 3 elements; now the yarns set it).
+    Returns (points (P, 2), pinned (P,) bool).
+    """
+    groups = [(np.column_stack([np.full(len(y_edge), b), y_edge]), True),
+              (np.column_stack([x_edge, np.full(len(x_edge), b)]), True)]
+    d1 = 0.87 * h_fine
+    # the two first rows meet near (b, b) at a point over the middle of the first pair of edge
+    # nodes on each edge (the notch itself is left open, see multiscale_ply)
+    xs, ys = np.sort(x_edge), np.sort(y_edge)
+    meet = np.array([0.5 * (xs[0] + xs[1]), 0.5 * (ys[0] + ys[1])])
+    for edge, along_x in ((xs, True), (ys, False)):
+        mids = 0.5 * (edge[1:] + edge[:-1])
+        mids = mids[mids > meet[0 if along_x else 1] + 0.5 * h_fine]
+        row = np.column_stack([mids, np.full(len(mids), b + d1)]) if along_x else \
+            np.column_stack([np.full(len(mids), b + d1), mids])
+        groups.append((row, True))
+    groups.append((meet[None, :], True))
+    # graded rows beyond the first, and the outer edges x = half and y = half at the same grading
+    d = d1
+    spacing = 1.5 * h_fine
+    rows = [(d1, h_fine)]
     while d + spacing < half - b - 0.5 * h:
         d += spacing
-        spacing = min(h, spacing * 1.5)
         rows.append((d, spacing))
-    for d, sp in rows:
+        spacing = min(h, spacing * 1.5)
+    for d, sp in rows[1:]:
         if d < 2.5 * h:  # graded rows near the two inner edges
             n = max(2, int(math.ceil((half - b - d) / sp)))
             t = b + d + np.linspace(0.0, half - b - d, n + 1)
-            pts.append(np.column_stack([np.full(n + 1, b + d), t]))
-            pts.append(np.column_stack([t[1:], np.full(n, b + d)]))
+            groups.append((np.column_stack([np.full(n + 1, b + d), t]), d < 2.5 * h_fine))
+            groups.append((np.column_stack([t[1:], np.full(n, b + d)]), d < 2.5 * h_fine))
     start = b + next((d for d, _ in rows if d >= 2.5 * h), 2.5 * h)
     n = max(1, int(math.ceil((half - start) / h)))
     g = np.linspace(start, half, n + 1)
     X, Y = np.meshgrid(g, g, indexing="ij")
-    pts.append(np.column_stack([X.ravel(), Y.ravel()]))
+    groups.append((np.column_stack([X.ravel(), Y.ravel()]), False))
     # the outer edges from b to start, at the graded spacing
     for d, _ in rows:
         if b + d < start:
-            pts.append(np.array([[b + d, half], [half, b + d]]))
+            groups.append((np.array([[b + d, half], [half, b + d]]), False))
     # not (b, b): the gaps meet there, and the corner point would make a sliver with the first
     # yarn ends; the notch left (half a gap squared) is empty fabric anyway
-    pts.append(np.array([[b, half], [half, b], [half, half]]))
-    # keep the yarn-end edges as they are; drop any other point closer than half the fine
-    # spacing to a point kept before it (near-coincident points make slivers)
+    groups.append((np.array([[b, half], [half, b], [half, half]]), False))
+    # keep the yarn-end edges and the first rows as they are; drop any other point closer than
+    # 0.75 of the fine spacing to a point kept before it (near-coincident points make slivers)
     from scipy.spatial import cKDTree
 
-    kept = np.concatenate(pts[:2])
-    for group in pts[2:]:
+    kept = np.concatenate([g for g, _ in groups[:4]])
+    pinned = np.ones(len(kept), dtype=bool)
+    for group, pin in groups[4:]:
         if len(group) == 0:
             continue
-        d, _ = cKDTree(kept).query(group)
-        group = group[d > 0.5 * h_fine]
+        dist, _ = cKDTree(kept).query(group)
+        group = group[dist > 0.75 * h_fine]
         if len(group):
             kept = np.concatenate([kept, group])
+            pinned = np.concatenate([pinned, np.full(len(group), pin)])
     _, keep = np.unique(np.round(kept / (1e-6 * h_fine)).astype(np.int64), axis=0, return_index=True)
-    return kept[np.sort(keep)]
+    keep = np.sort(keep)
+    return kept[keep], pinned[keep]
 
 
 def _smooth(points: np.ndarray, tri: np.ndarray, fixed: np.ndarray, sweeps: int = 6) -> np.ndarray:
@@ -141,13 +166,18 @@ def multiscale_ply(spec: WeaveSpec, size: float, band_width: float, membrane_ele
             # fill the gaps between yarn ends at about the fine spacing
             gap_y = _gap_fill(np.sort(local_y), b, half, h_fine)
             gap_x = _gap_fill(np.sort(local_x), b, half, h_fine)
-            pts = _corner_points(b, half, np.concatenate([local_x, gap_x]), np.concatenate([local_y, gap_y]),
-                                 h_fine, membrane_element_size)
+            pts, pinned = _corner_points(b, half, np.concatenate([local_x, gap_x]),
+                                         np.concatenate([local_y, gap_y]), h_fine, membrane_element_size)
             tri = _triangulate(pts)
             lo, hi = b + 1e-9 * spec.span, half - 1e-9 * spec.span
             on_edge = (pts[:, 0] < lo) | (pts[:, 1] < lo) | (pts[:, 0] > hi) | (pts[:, 1] > hi)
-            pts = _smooth(pts, tri, on_edge)
+            pts = _smooth(pts, tri, on_edge | pinned)
             tri = _triangulate(pts)
+            # leave the notch at (b, b) open: the triangle on the two edge nodes nearest it would
+            # have that short gap-diagonal as an edge and set the stable step of the whole ply
+            first = [np.flatnonzero(pts[:, 0] < lo)[np.argmin(pts[pts[:, 0] < lo, 1])],
+                     np.flatnonzero(pts[:, 1] < lo)[np.argmin(pts[pts[:, 1] < lo, 0])]]
+            tri = tri[~(np.isin(tri, first).sum(axis=1) == 2)]
             # map the points that are yarn-end nodes back to those nodes, the rest are new nodes
             ids = np.full(len(pts), -1, dtype=np.int64)
             ends = np.concatenate([on_x, on_y])
