@@ -20,6 +20,8 @@ result.h5 layout (SI units, names carry units):
   /final/{node_reference_m, node_displacement_m, node_alive, node_ply, node_boundary,
           quad_connectivity, quad_ply, quad_alive}
   /final/projectile/{node_reference_m, node_displacement_m, hexahedra} for a meshed projectile
+  /peak_deflection/node_displacement_m (attrs time_s): the fabric when the last ply's shot-line
+    deflection peaked, up to the first erosion (the back-face shape at its largest)
   /damage/ply_k attrs perforation_time_s (NaN: not perforated); root attr perforation_time_per_ply_s
   /profiles/t_NN (attrs time_s): {warp, weft}_position_m__uz_m (n, 2), the last ply's cross-sections
     through the impact point at output.profile_times_us
@@ -97,6 +99,11 @@ def write_result(out_dir: str | Path, result) -> Path:
                 g.attrs["time_s"] = t
                 for name, values in p.items():
                     g.create_dataset(f"{name}_position_m__uz_m", data=values)
+        if result.final.get("peak_deflection"):
+            peak = h5.create_group("peak_deflection")
+            peak.attrs["time_s"] = result.final["peak_deflection"]["time_s"]
+            peak.create_dataset("node_displacement_m", data=result.final["peak_deflection"]["node_displacement_m"],
+                                compression="gzip", compression_opts=4)
         fin = h5.create_group("final")
         for name in ("node_reference_m", "node_displacement_m", "node_alive", "node_ply", "node_boundary",
                      "quad_connectivity", "quad_ply", "quad_alive"):

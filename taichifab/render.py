@@ -184,10 +184,11 @@ def profile_plot(result, path: str | Path) -> Path:
 
 
 def back_face_view(result, path: str | Path) -> Path:
-    """The last ply (the back face) at the final state: a top view with contour lines of the
-    out-of-plane displacement (a woven ply's cone is a square pyramid, its contours squares
-    with corners on the yarn directions) and a perspective view, over the square that holds
-    the cone (|u_z| above 5 % of the largest) plus a margin."""
+    """The last ply (the back face) when its shot-line deflection peaked before any element
+    eroded (result.final["peak_deflection"]; the final state if there is none): a top view with
+    contour lines of the out-of-plane displacement (a woven ply's cone is a square pyramid, its
+    contours squares with corners on the yarn directions) and a perspective view, over the
+    square that holds the cone (|u_z| above 5 % of the largest) plus a margin."""
     import matplotlib.tri as mtri
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -195,9 +196,15 @@ def back_face_view(result, path: str | Path) -> Path:
     f = result.final
     last = int(f["node_ply"].max())
     sel = np.flatnonzero(f["quad_ply"] == last)
-    conn = f["quad_connectivity"][sel][f["quad_alive"].astype(bool)[sel]]
-    x = (f["node_reference_m"] + f["node_displacement_m"]) * 1e3
-    w = f["node_displacement_m"][:, 2] * 1e3
+    peak = f.get("peak_deflection")
+    if peak is not None:  # nothing had eroded then
+        disp, when = peak["node_displacement_m"], f"at the peak shot-line deflection, {peak['time_s'] * 1e6:.1f} us"
+        conn = f["quad_connectivity"][sel]
+    else:
+        disp, when = f["node_displacement_m"], f"final state, {result.summary['decision_time_s'] * 1e6:.1f} us"
+        conn = f["quad_connectivity"][sel][f["quad_alive"].astype(bool)[sel]]
+    x = (f["node_reference_m"] + disp) * 1e3
+    w = disp[:, 2] * 1e3
     used = np.unique(conn)
     w_max = max(1e-6, float(np.max(np.abs(w[used]))))
     cone = used[np.abs(w[used]) > 0.05 * w_max]
@@ -235,8 +242,8 @@ def back_face_view(result, path: str | Path) -> Path:
     ax3.set_ylabel("y, weft (mm)")
     ax3.set_zlabel("-u_z (mm)")
     s = result.summary
-    fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s, {s['outcome']}, state at "
-                 f"{s['decision_time_s'] * 1e6:.1f} us; largest deflection {w_max:.2f} mm", fontsize=10)
+    fig.suptitle(f"{result.loaded.scene.name}: {s['impact_velocity_m_s']:.0f} m/s, {s['outcome']}; back face "
+                 f"{when}: largest deflection {w_max:.2f} mm", fontsize=10)
     return _save(fig, plt, path, dpi=110)
 
 

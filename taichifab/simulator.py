@@ -52,7 +52,7 @@ def plan(scene: Scene) -> Setup:
         mesh = ply_stack(tgt.plies, material.thickness, size=size, element_size=h,
                          clamp_kind=tgt.clamp.kind, clamp_diameter=diameter)
     elif tgt.model == "meso":
-        material = yarn_material(tgt.fabric)
+        material = _target_yarn(tgt)
         m = tgt.meso
         spec = dataclasses.replace(weave_spec(tgt.fabric, m.elements_across, m.elements_per_span, m.section),
                                    contact_min_fraction=m.contact_min_thickness_fraction)
@@ -61,8 +61,11 @@ def plan(scene: Scene) -> Setup:
                                                   "target.meso.elements_per_span")])
         mesh = woven_stack(spec, tgt.plies, size, tgt.clamp.kind, diameter)
     else:  # multiscale
-        material = yarn_material(tgt.fabric)
-        membrane = _target_membrane(tgt)
+        material = _target_yarn(tgt)
+        # the corners do not fail (as in the source: they sit where no perforation happens); with
+        # the matched membrane's strength (the yarns' failure strain) they eroded in hundreds of
+        # elements after the cross perforated, where the woven ply would shear (trellis) instead
+        membrane = dataclasses.replace(_target_membrane(tgt), strength=None)
         m = tgt.meso
         spec = dataclasses.replace(weave_spec(tgt.fabric, m.elements_across, m.elements_per_span, m.section),
                                    contact_min_fraction=m.contact_min_thickness_fraction)
@@ -116,6 +119,17 @@ def plan(scene: Scene) -> Setup:
         quad_material = np.where(mesh.quad_yarn >= 0, 0, 1).astype(np.int32)
     return Setup(mesh, material, shape, features, start, velocity, [material] + extra_materials, quad_material,
                  layout)
+
+
+def _target_yarn(tgt) -> MembraneProps:
+    """The yarn material with target.meso.strength_scale applied (the yarn-level models'
+    calibration knob, tied to the mesh it was calibrated on)."""
+    material = yarn_material(tgt.fabric)
+    scale = tgt.meso.strength_scale
+    if material.strength is not None and scale != 1.0:
+        material = dataclasses.replace(material, strength=material.strength * scale,
+                                       label=f"{material.label} x{scale:g} strength")
+    return material
 
 
 def _target_membrane(tgt) -> MembraneProps:
@@ -283,6 +297,8 @@ class Runner:
         from .backend import ti
 
         self._probe = ti.field(ti.f64, shape=2)
+        self.peak_state = (0.0, 0.0, None)  # (last ply's shot-line deflection m, time s, node displacement m)
+        self._eroded_seen = False
 
     def run(self, loaded: LoadedScene, progress: bool = True) -> RunResult:
         from .probes import fabric_probe
@@ -300,6 +316,7 @@ class Runner:
                 if t >= next_out - 1e-15:
                     self.integrator.step(want_energy=True)
                     row = self._record(t, fabric_probe)
+                    self._keep_peak(row)
                     next_out += interval
                     while self.profile_times and t >= self.profile_times[0]:
                         self.profile_times.pop(0)
@@ -380,6 +397,16 @@ class Runner:
                 f"t = {t * 1e6:.3f} us exceeds solver.energy_error_limit "
                 f"({self.scene.solver.energy_error_limit * 100:.0f}%): the integration is unstable; {hint}")
         return row
+
+    def _keep_peak(self, row: dict) -> None:
+        """The fabric's displacement when the last ply's shot-line deflection peaks, up to the
+        first output with erosion (the rows summary max_deflection_m looks at; what the
+        back-face image shows: the pyramid at its largest)."""
+        w = float(row["impact_disp"][-1])
+        if not self._eroded_seen and w > self.peak_state[0]:
+            nf = self.model.fabric_node_count
+            self.peak_state = (w, row["time"], self.state.node_disp.to_numpy()[:nf].astype(np.float64))
+        self._eroded_seen = self._eroded_seen or row["eroded_J"] > 0.0
 
     def _blocking_attached(self, shape) -> np.ndarray:
         """Live fabric nodes in the projectile's way that are still connected to the clamp, per ply.
@@ -531,6 +558,8 @@ class Runner:
                 broken.append(broken_yarns(_select_quads(m.mesh, in_ply), alive[in_ply]).tolist())
         final["broken_yarns"] = broken
         final["profiles"] = self.profiles
+        if self.peak_state[2] is not None:
+            final["peak_deflection"] = dict(time_s=self.peak_state[1], node_displacement_m=self.peak_state[2])
         summary = dict(
             impact_velocity_m_s=float(np.linalg.norm(self.setup.projectile_velocity)),
             projectile_mass_kg=float(self.setup.projectile.mass),

@@ -34,11 +34,14 @@ def test_cross_is_wide_enough_and_ends_meet_the_membrane_in_its_plane():
     ends = yarn_nodes[(np.isclose(np.abs(p[:, 0]), b) & (np.abs(p[:, 1]) > b + 1e-9))
                       | (np.isclose(np.abs(p[:, 1]), b) & (np.abs(p[:, 0]) > b + 1e-9))]
     assert np.all(np.isin(ends, shared))
-    # the corners are covered exactly once (areas add up; a gap-sized notch at each inner corner)
+    # the corners are covered once: no overlap, and what is left out is a gap-sized notch at each
+    # inner corner and, at the outer corners, chamfers where a yarn ends within 1.5 elements of
+    # the ply's edge, each smaller than two fine elements
     xm = mesh.node_position[mesh.quad_conn[membrane]]
     area = 0.5 * np.abs(np.cross(xm[:, 1] - xm[:, 0], xm[:, 2] - xm[:, 0])[:, 2])
     corner = 4 * (15e-3 - b) ** 2
-    assert area.sum() == pytest.approx(corner, rel=1e-3)
+    h_fine = spec.width / spec.elements_across
+    assert 0.0 <= corner - area.sum() <= 4 * 3 * 2 * h_fine**2
     assert np.all(mesh.quad_conn[membrane, 2] == mesh.quad_conn[membrane, 3])  # triangles
 
 
@@ -73,3 +76,37 @@ def test_multiscale_agrees_with_full_meso_on_a_small_scene():
     mesh = runs["multiscale"].setup.mesh
     dead = runs["multiscale"].final["eroded_elements"]
     assert np.all(np.hypot(*mesh.node_position[mesh.quad_conn[dead]].mean(axis=1)[:, :2].T) < 4e-3)
+
+
+def test_yarn_strength_scale_reaches_the_yarns_only():
+    """target.meso.strength_scale (the yarn-level calibration knob) scales the yarns' erosion
+    strength; the membrane corners do not fail at all; the reference fidelity (another mesh) does
+    not inherit the value calibrated at 2 x 3."""
+    scene = load_config("configs/yu_single_ply.yaml", ["fidelity=quick"]).scene
+    yarn, membrane = simulator.plan(scene).materials
+    assert scene.target.meso.strength_scale == 1.2
+    assert yarn.strength == pytest.approx(1.2 * scene.target.fabric.yarn_material.strength_GPa * 1e9)
+    assert membrane.strength is None and membrane.label == "matched"
+    assert load_config("configs/yu_single_ply.yaml", ["fidelity=reference"]).scene.target.meso.strength_scale == 1.0
+
+
+@pytest.mark.parametrize("across, per_span, size_mm, membrane_mm", [(2, 3, 24, 0.5), (2, 3, 52, 0.5), (6, 7, 52, 0.3)])
+def test_membrane_corners_do_not_set_the_stable_step(across, per_span, size_mm, membrane_mm):
+    """The corner triangles next to the yarn ends are shaped so that the yarns, not the membrane,
+    set the time step: smallest membrane L/c (2A / longest edge for a triangle) >= the yarns'
+    (A / longest edge; elements.membrane.report_stable_step), each over its own wave speed.
+    (The membrane's own element size still sets it when too fine: 0.3 mm at 2 x 3 gives 0.79.)"""
+    from taichifab.homogenise import matched_membrane, yarn_material
+
+    fabric = load_config().scene.target.fabric
+    mesh, _ = multiscale_ply(_spec(across, per_span), size_mm * 1e-3, 2.5 * 5.56e-3, membrane_mm * 1e-3)
+    x = mesh.node_position[mesh.quad_conn]
+    area = 0.5 * np.linalg.norm(np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]), axis=1)
+    edge = np.max(np.linalg.norm(x - np.roll(x, -1, axis=1), axis=2), axis=1)
+    triangle = mesh.quad_conn[:, 2] == mesh.quad_conn[:, 3]
+    length = np.where(triangle, 2.0, 1.0) * area / edge
+    yarn = mesh.quad_yarn >= 0
+    assert triangle[~yarn].any()
+    dt_yarn = length[yarn].min() / yarn_material(fabric).wave_speed
+    dt_membrane = length[~yarn].min() / matched_membrane(fabric).wave_speed
+    assert dt_membrane >= dt_yarn

@@ -46,6 +46,12 @@ def test_run_writes_the_result_contract(tmp_path, capsys):
         assert h5["damage/ply_1"].attrs["eroded_count"] == len(eroded)
         assert not h5["final/quad_alive"][:][eroded].any()
         assert np.isclose(h5["history/projectile/velocity_m_s"][-1, 2], a["residual_velocity_m_s"], rtol=1e-6)
+        # the back-face snapshot is the state the summary's peak deflection was read from
+        x = h5["final/node_reference_m"][:]
+        on_axis = int(np.argmin(np.hypot(x[:, 0], x[:, 1])))
+        peak = h5["peak_deflection"]
+        assert np.isclose(peak["node_displacement_m"][on_axis, 2], a["max_deflection_m"], rtol=1e-6)
+        assert 0.0 < peak.attrs["time_s"] <= a["decision_time_s"]
     assert not list(out.glob(".*partial*"))
 
 

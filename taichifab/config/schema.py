@@ -108,6 +108,11 @@ class MesoFidelity(Strict):
     bending_scale: float = Field(
         default=1.0, ge=0, le=10,
         description="multiplies the yarn bending stiffness E t^3 / 12 of the rotation-free shell; 0 = no bending, -")
+    strength_scale: float = Field(
+        default=1.0, gt=0, le=10,
+        description="multiplies the yarn strength in the erosion criterion: the yarn-level models' "
+                    "calibration knob; element erosion is mesh-sensitive, so a value holds for the "
+                    "elements_across x elements_per_span it was calibrated at, -")
     contact_min_thickness_fraction: float = Field(
         default=0.3, ge=0.05, le=1.0,
         description="smallest contact thickness at the yarn edges, as a fraction of the yarn thickness, -")

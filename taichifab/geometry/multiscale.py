@@ -54,7 +54,8 @@ def _corner_points(b: float, half: float, x_edge: np.ndarray, y_edge: np.ndarray
     meet = np.array([0.5 * (xs[0] + xs[1]), 0.5 * (ys[0] + ys[1])])
     for edge, along_x in ((xs, True), (ys, False)):
         mids = 0.5 * (edge[1:] + edge[:-1])
-        mids = mids[mids > meet[0 if along_x else 1] + 0.5 * h_fine]
+        mids = mids[(mids > meet[0 if along_x else 1] + 0.5 * h_fine) & (mids < half - 0.75 * h_fine)]
+        mids = np.append(mids, half)  # the row ends on the outer edge
         row = np.column_stack([mids, np.full(len(mids), b + d1)]) if along_x else \
             np.column_stack([np.full(len(mids), b + d1), mids])
         groups.append((row, True))
@@ -84,7 +85,11 @@ def _corner_points(b: float, half: float, x_edge: np.ndarray, y_edge: np.ndarray
             groups.append((np.array([[b + d, half], [half, b + d]]), False))
     # not (b, b): the gaps meet there, and the corner point would make a sliver with the first
     # yarn ends; the notch left (half a gap squared) is empty fabric anyway
-    groups.append((np.array([[b, half], [half, b], [half, half]]), False))
+    # nor (b, half) or (half, b) when the last yarn-end node is closer than 1.5 h_fine to it (a
+    # short edge there would set the step): the corner's outline then cuts straight across
+    outer_corners = [[half, half]] + [p for p, last in (([b, half], ys[-1]), ([half, b], xs[-1]))
+                                      if half - last >= 1.5 * h_fine]
+    groups.append((np.array(outer_corners), False))
     # keep the yarn-end edges and the first rows as they are; drop any other point closer than
     # 0.75 of the fine spacing to a point kept before it (near-coincident points make slivers)
     from scipy.spatial import cKDTree
@@ -166,10 +171,15 @@ def multiscale_ply(spec: WeaveSpec, size: float, band_width: float, membrane_ele
             # fill the gaps between yarn ends at about the fine spacing
             gap_y = _gap_fill(np.sort(local_y), b, half, h_fine)
             gap_x = _gap_fill(np.sort(local_x), b, half, h_fine)
-            pts, pinned = _corner_points(b, half, np.concatenate([local_x, gap_x]),
+            # the yarns along the corner's edges stop within half an element of the ply's edge
+            # (their stations are whole elements from the centre); the corner stops there too,
+            # so its outer corner is their last node, not a sliver beside it
+            outer = max(local_x.max(), local_y.max())
+            outer = outer if half - outer < 0.5 * h_fine else half
+            pts, pinned = _corner_points(b, outer, np.concatenate([local_x, gap_x]),
                                          np.concatenate([local_y, gap_y]), h_fine, membrane_element_size)
             tri = _triangulate(pts)
-            lo, hi = b + 1e-9 * spec.span, half - 1e-9 * spec.span
+            lo, hi = b + 1e-9 * spec.span, outer - 1e-9 * spec.span
             on_edge = (pts[:, 0] < lo) | (pts[:, 1] < lo) | (pts[:, 0] > hi) | (pts[:, 1] > hi)
             pts = _smooth(pts, tri, on_edge | pinned)
             tri = _triangulate(pts)
