@@ -94,7 +94,7 @@ def _corner_points(b: float, half: float, x_edge: np.ndarray, y_edge: np.ndarray
     # 0.75 of the fine spacing to a point kept before it (near-coincident points make slivers)
     from scipy.spatial import cKDTree
 
-    kept = np.concatenate([g for g, _ in groups[:4]])
+    kept = np.concatenate([points for points, _ in groups[:4]])  # edges and first rows; the rest filtered
     pinned = np.ones(len(kept), dtype=bool)
     for group, pin in groups[4:]:
         if len(group) == 0:
