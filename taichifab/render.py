@@ -184,8 +184,8 @@ def profile_plot(result, path: str | Path) -> Path:
 
 
 def back_face_view(result, path: str | Path) -> Path:
-    """The last ply (the back face) when its shot-line deflection peaked before any element
-    eroded (result.final["peak_deflection"]; the final state if there is none): a top view with
+    """The last ply (the back face) when its shot-line deflection peaked, up to the first output
+    with erosion (result.final["peak_deflection"]; the final state if there is none): a top view with
     contour lines of the out-of-plane displacement (a woven ply's cone is a square pyramid, its
     contours squares with corners on the yarn directions) and a perspective view, over the
     square that holds the cone (|u_z| above 5 % of the largest) plus a margin."""
@@ -197,7 +197,7 @@ def back_face_view(result, path: str | Path) -> Path:
     last = int(f["node_ply"].max())
     sel = np.flatnonzero(f["quad_ply"] == last)
     peak = f.get("peak_deflection")
-    if peak is not None:  # nothing had eroded then
+    if peak is not None:  # at most the first eroded elements were gone then: draw them all
         disp, when = peak["node_displacement_m"], f"at the peak shot-line deflection, {peak['time_s'] * 1e6:.1f} us"
         conn = f["quad_connectivity"][sel]
     else:

@@ -549,13 +549,7 @@ class Runner:
             ratio = float(s.dt_ratio_max[None])
             if ratio > 1.0:
                 notes.append(f"solver.time_step_us exceeded the stable element step by up to {ratio:.2f}x")
-        broken = []
-        if m.mesh.quad_yarn is not None:
-            from .geometry.weave import broken_yarns
-
-            for k in range(plies):
-                in_ply = m.mesh.quad_ply == k
-                broken.append(broken_yarns(_select_quads(m.mesh, in_ply), alive[in_ply]).tolist())
+        broken = [ids.tolist() for ids in _broken_yarns_per_ply(m.mesh, alive, plies)]
         final["broken_yarns"] = broken
         final["profiles"] = self.profiles
         if self.peak_state[2] is not None:
@@ -585,19 +579,29 @@ class Runner:
         return RunResult(loaded, self.setup, hist, final, summary, notes, dict(self.integrator.launch_counts))
 
 
-def _on_intact_yarn(mesh, quad_alive: np.ndarray, node_count: int) -> np.ndarray:
-    """Nodes on a live element of a yarn not broken anywhere (weave.broken_yarns, per ply), or
-    on a live membrane element; every node of a model without yarns."""
+def _broken_yarns_per_ply(mesh, quad_alive: np.ndarray, plies: int) -> list:
+    """Ids of the broken yarns of each ply (weave.broken_yarns; yarn ids count within a ply);
+    an empty list for a model without yarns."""
     if mesh.quad_yarn is None:
-        return np.ones(node_count, dtype=bool)
+        return []
     from .geometry.weave import broken_yarns
 
+    out = []
+    for k in range(plies):
+        in_ply = mesh.quad_ply == k
+        out.append(broken_yarns(_select_quads(mesh, in_ply), quad_alive[in_ply]))
+    return out
+
+
+def _on_intact_yarn(mesh, quad_alive: np.ndarray, node_count: int) -> np.ndarray:
+    """Nodes on a live element of a yarn not broken anywhere, or on a live membrane element;
+    every node of a model without yarns."""
+    if mesh.quad_yarn is None:
+        return np.ones(node_count, dtype=bool)
     intact = quad_alive.copy()
-    for k in np.unique(mesh.quad_ply):
-        in_ply = np.flatnonzero(mesh.quad_ply == k)
-        broken = broken_yarns(_select_quads(mesh, in_ply), quad_alive[in_ply])
+    for k, broken in enumerate(_broken_yarns_per_ply(mesh, quad_alive, int(mesh.quad_ply.max()) + 1)):
         if broken.size:
-            intact[in_ply[np.isin(mesh.quad_yarn[in_ply], broken)]] = False
+            intact &= ~((mesh.quad_ply == k) & np.isin(mesh.quad_yarn, broken))
     out = np.zeros(node_count, dtype=bool)
     out[mesh.quad_conn[intact].ravel()] = True
     return out
