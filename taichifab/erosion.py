@@ -7,6 +7,7 @@ strain and hourglass energy move to the same account, so the energy balance stil
 """
 
 from .backend import ti
+from .fixed_point import add_energy
 
 
 @ti.kernel
@@ -18,7 +19,7 @@ def erode_elements(model: ti.template(), state: ti.template(), quads: ti.templat
             state.quad_failing[i_e] = ti.i8(0)
             state.quad_alive[i_e] = ti.i8(0)
             state.quad_fail_time[i_e] = ti.f32(t)
-            state.eroded_energy[None] += state.quad_strain_energy[i_e]
+            add_energy(state, "eroded_energy", state.quad_strain_energy[i_e])
             state.eroded_count[None] += 1
             conn = quads.conn[i_e]
             for a in ti.static(range(4)):
@@ -26,4 +27,4 @@ def erode_elements(model: ti.template(), state: ti.template(), quads: ti.templat
                 if ti.atomic_sub(state.node_live_elems[i_n], 1) == 1:
                     state.node_alive[i_n] = ti.i8(0)
                     v = ti.cast(state.node_vel[i_n], ti.f64)
-                    state.eroded_energy[None] += 0.5 * ti.f64(model.node_mass[i_n]) * v.norm_sqr()
+                    add_energy(state, "eroded_energy", 0.5 * ti.f64(model.node_mass[i_n]) * v.norm_sqr())

@@ -26,7 +26,8 @@ class Features:
     blocks of the model, in step order (elements.kinds.element_kinds: the rule; checked against
     has_bending and projectile_kind); force_assembly: 'gather' or 'scatter'; fixed_time_step: a user time step replaces the
     computed one; precision: 'f32' or 'f64'; quad_formulation: 'one_point' (with hourglass
-    control) or 'full' (2 x 2 Gauss).
+    control) or 'full' (2 x 2 Gauss); deterministic: the sums that threads share are integer
+    (fixed_point.py), so two runs are bit-identical (needs gather assembly).
     """
 
     has_erosion: bool
@@ -42,6 +43,7 @@ class Features:
     fixed_time_step: bool
     precision: str
     quad_formulation: str = "one_point"
+    deterministic: bool = False
 
     @classmethod
     def of(cls, *, precision: str = "f64", projectile_kind: str = "none", has_bending: bool = False,
@@ -61,6 +63,9 @@ class Features:
         from .elements.kinds import check_kinds
 
         check_kinds(self.element_kinds, self.has_bending, self.projectile_kind)
+        if self.deterministic and self.force_assembly != "gather":
+            raise ValueError("the deterministic mode needs gather force assembly (scatter adds element forces "
+                             "atomically, in thread order)")
 
     @property
     def scatter(self) -> bool:

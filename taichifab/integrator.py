@@ -9,7 +9,9 @@ handler launching its own kernels:
   v^{n+1/2} = v^{n-1/2} + a^n (dt^{n-1/2} + dt^{n+1/2}) / 2,  x^{n+1} = x^n + dt^{n+1/2} v^{n+1/2}
   -> blocks after the update (the rigid meshed projectile, rigid_body.py) -> contact travel ->
   analytic projectile and clock.
-dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step). Energies are evaluated at
+dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step). In the deterministic mode
+(solver.deterministic) the shared sums go to integer accumulators (fixed_point.py): the forces
+are settled after the contact handlers, the energy accounts after each energy step. Energies are evaluated at
 t^n: kinetic with v^n = v^{n-1/2} + a^n dt^{n-1/2} / 2; work of contact forces over
 [t^{n-1/2}, t^{n+1/2}] as f^n . (v^{n-1/2} dt^{n-1/2} + v^{n+1/2} dt^{n+1/2}) / 2
 (Belytschko, Liu & Moran, ch. 6).
@@ -21,6 +23,8 @@ from collections import Counter
 from .backend import ti
 from .contact.analytic import AnalyticContact
 from .contact.surface import SurfaceContact
+from .fixed_point import (FORCE_UNIT_N, add_energy, add_part, from_fixed, set_part, settle_energies,
+                          settle_forces)
 from .geometry.mesh import BoundaryKind
 from .model import Model, block_types
 from .state import HUGE_TIME_STEP, State
@@ -63,15 +67,15 @@ def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(
                     v_new = model.node_prescribed_velocity[i_n]
                     v_now = v_new
                     # the reaction that holds the velocity does work: -(f) . v dt
-                    state.external_work[None] += -ti.f64(f.dot(v_new)) * ti.f64(dt_avg)
+                    add_energy(state, "external_work", -ti.f64(f.dot(v_new)) * ti.f64(dt_avg))
             if ti.static(contact):
                 fc = state.node_force_contact[i_n]
                 if fc.norm_sqr() > 0.0:
-                    state.contact_work[None] += ti.f64(fc.dot(0.5 * (v_old * dt_old + v_new * dt_new)))
+                    add_energy(state, "contact_work", ti.f64(fc.dot(0.5 * (v_old * dt_old + v_new * dt_new))))
             if want_energy:
                 i_p = model.node_ply[i_n]
-                state.part_kinetic[i_p] += 0.5 * ti.f64(m) * ti.f64(v_now.norm_sqr())
-                state.part_momentum[i_p] += ti.f64(m) * ti.cast(v_now, ti.f64)
+                add_part(state, "part_kinetic", i_p, 0.5 * ti.f64(m) * ti.f64(v_now.norm_sqr()))
+                add_part(state, "part_momentum", i_p, ti.f64(m) * ti.cast(v_now, ti.f64))
             state.node_vel[i_n] = v_new
             u_new = state.node_disp[i_n] + v_new * dt_new
             state.node_disp[i_n] = u_new
@@ -93,14 +97,17 @@ def advance_clock(model: ti.template(), state: ti.template(), fixed: ti.template
         dt_old = state.dt_prev[None]
         if ti.static(projectile):
             force = state.projectile_force[None]
+            if ti.static(state.deterministic):
+                force = from_fixed(state.fixed.projectile_force[None], FORCE_UNIT_N)
+                state.fixed.projectile_force[None] = ti.Vector([0, 0, 0], ti.i64)
             v_old = state.projectile_vel[None]
             acc = force / projectile_mass
             v_new = v_old + acc * (0.5 * ti.f64(dt_old + dt_new))
-            state.contact_work[None] += force.dot(0.5 * (v_old * ti.f64(dt_old) + v_new * ti.f64(dt_new)))
+            add_energy(state, "contact_work", force.dot(0.5 * (v_old * ti.f64(dt_old) + v_new * ti.f64(dt_new))))
             if want_energy:
                 v_now = v_old + acc * (0.5 * ti.f64(dt_old))
-                state.part_kinetic[projectile_part] += 0.5 * projectile_mass * v_now.norm_sqr()
-                state.part_momentum[projectile_part] = projectile_mass * v_now
+                add_part(state, "part_kinetic", projectile_part, 0.5 * projectile_mass * v_now.norm_sqr())
+                set_part(state, "part_momentum", projectile_part, projectile_mass * v_now)
             state.projectile_pos[None] += v_new * ti.f64(dt_new)
             state.projectile_vel[None] = v_new
             state.projectile_force_last[None] = force
@@ -146,10 +153,15 @@ class Integrator:
             s.part_internal.fill(0.0)
             s.part_hourglass.fill(0.0)
             s.part_momentum.fill(0.0)
+            if f.deterministic:
+                s.fixed.clear_part_sums()
         for block in m.blocks:
             block.forces(m, s, f, e, self.launch_counts)
         for handler in self.contacts:
             handler.forces(m, s, f, self.launch_counts)
+        if f.deterministic:
+            settle_forces(m, s)
+            self.launch_counts["settle_forces"] += 1
 
     def advance(self, want_energy: bool = False) -> None:
         """Velocities, positions, projectile and clock from the forces of :meth:`forces`."""
@@ -167,8 +179,17 @@ class Integrator:
         advance_clock(m, s, f.fixed_time_step, f.projectile_kind == "analytic_rigid",
                       float(getattr(m, "projectile_mass", 1.0)), m.projectile_part, e)
         self.launch_counts["advance_clock"] += 1
+        if e and f.deterministic:
+            self.settle_energies()
+
+    def settle_energies(self) -> None:
+        """Deterministic mode: copy the integer energy accounts into the State's (what the host reads)."""
+        settle_energies(self.state, max(1, self.model.part_count))
+        self.launch_counts["settle_energies"] += 1
 
     def sync(self) -> None:
+        if self.features.deterministic:
+            self.settle_energies()
         ti.sync()
 
     @staticmethod

@@ -1,6 +1,7 @@
 """Reductions over the state read at output cadence (not every step)."""
 
 from .backend import ti
+from .fixed_point import FORCE_UNIT_N, MASS_MOMENT_UNIT, MOMENTUM_UNIT, from_fixed, to_fixed
 from .geometry.mesh import BoundaryKind
 from .runloop.outcome import FOOTPRINT_MARGIN_M, OUTRUN_ABS_M_S, OUTRUN_REL
 
@@ -60,10 +61,25 @@ def solid_resultants(model: ti.template(), state: ti.template()):
         m = ti.f64(model.node_mass[i_n])
         f = state.node_force_int[i_n] + state.node_force_contact[i_n]
         v = state.node_vel[i_n] + f / model.node_mass[i_n] * half
-        state.projectile_pos[None] += m * ti.cast(model.node_ref[i_n] + state.node_disp[i_n], ti.f64)
-        state.projectile_vel[None] += m * ti.cast(v, ti.f64)
-        state.projectile_force_last[None] += ti.cast(state.node_force_contact[i_n], ti.f64)
+        moment = m * ti.cast(model.node_ref[i_n] + state.node_disp[i_n], ti.f64)
+        momentum = m * ti.cast(v, ti.f64)
+        force = ti.cast(state.node_force_contact[i_n], ti.f64)
+        if ti.static(state.deterministic):
+            ti.atomic_add(state.fixed.solid_moment[None], to_fixed(moment, MASS_MOMENT_UNIT))
+            ti.atomic_add(state.fixed.solid_momentum[None], to_fixed(momentum, MOMENTUM_UNIT))
+            ti.atomic_add(state.fixed.solid_force[None], to_fixed(force, FORCE_UNIT_N))
+        else:
+            state.projectile_pos[None] += moment
+            state.projectile_vel[None] += momentum
+            state.projectile_force_last[None] += force
     for _ in range(1):
+        if ti.static(state.deterministic):
+            state.projectile_pos[None] = from_fixed(state.fixed.solid_moment[None], MASS_MOMENT_UNIT)
+            state.projectile_vel[None] = from_fixed(state.fixed.solid_momentum[None], MOMENTUM_UNIT)
+            state.projectile_force_last[None] = from_fixed(state.fixed.solid_force[None], FORCE_UNIT_N)
+            state.fixed.solid_moment[None] = ti.Vector([0, 0, 0], ti.i64)
+            state.fixed.solid_momentum[None] = ti.Vector([0, 0, 0], ti.i64)
+            state.fixed.solid_force[None] = ti.Vector([0, 0, 0], ti.i64)
         state.projectile_pos[None] /= model.projectile_mass
         state.projectile_vel[None] /= model.projectile_mass
 

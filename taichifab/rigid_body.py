@@ -18,6 +18,7 @@ import numpy as np
 
 from . import backend
 from .backend import ti
+from .fixed_point import FORCE_UNIT_N, TORQUE_UNIT_N_M, add_energy, add_part, from_fixed, set_part, to_fixed
 
 
 @ti.data_oriented
@@ -96,10 +97,19 @@ def rigid_body_step(model: ti.template(), state: ti.template(), body: ti.templat
         i_n = first + i
         f = ti.cast(state.node_force_contact[i_n], ti.f64)
         r = ti.cast(model.node_ref[i_n] + state.node_disp[i_n], ti.f64) - state.projectile_pos[None]
-        body.force[None] += f
-        body.torque[None] += r.cross(f)
+        if ti.static(state.deterministic):
+            ti.atomic_add(state.fixed.body_force[None], to_fixed(f, FORCE_UNIT_N))
+            ti.atomic_add(state.fixed.body_torque[None], to_fixed(r.cross(f), TORQUE_UNIT_N_M))
+        else:
+            body.force[None] += f
+            body.torque[None] += r.cross(f)
         state.node_force_contact[i_n] = ti.Vector([0.0, 0.0, 0.0])
     for _ in range(1):
+        if ti.static(state.deterministic):
+            body.force[None] = from_fixed(state.fixed.body_force[None], FORCE_UNIT_N)
+            body.torque[None] = from_fixed(state.fixed.body_torque[None], TORQUE_UNIT_N_M)
+            state.fixed.body_force[None] = ti.Vector([0, 0, 0], ti.i64)
+            state.fixed.body_torque[None] = ti.Vector([0, 0, 0], ti.i64)
         dt_new = ti.f64(state.dt_stable[None] * model.time_step_safety)
         if ti.static(fixed):
             dt_new = ti.f64(model.fixed_time_step)
@@ -115,13 +125,14 @@ def rigid_body_step(model: ti.template(), state: ti.template(), body: ti.templat
             v_now = v_old + F / body.mass * (0.5 * dt_old)
             L_now = L_old + tau * (0.5 * dt_old)
             w_now = inv_world @ L_now
-            state.part_kinetic[model.projectile_part] += 0.5 * body.mass * v_now.norm_sqr() + 0.5 * w_now.dot(L_now)
-            state.part_momentum[model.projectile_part] = body.mass * v_now
+            add_part(state, "part_kinetic", model.projectile_part,
+                     0.5 * body.mass * v_now.norm_sqr() + 0.5 * w_now.dot(L_now))
+            set_part(state, "part_momentum", model.projectile_part, body.mass * v_now)
         v_new = v_old + F / body.mass * (0.5 * (dt_old + dt_new))
         L_new = L_old + tau * (0.5 * (dt_old + dt_new))
         w_new = inv_world @ L_new
-        state.contact_work[None] += (F.dot(0.5 * (v_old * dt_old + v_new * dt_new))
-                                     + tau.dot(0.5 * (w_old * dt_old + w_new * dt_new)))
+        add_energy(state, "contact_work", F.dot(0.5 * (v_old * dt_old + v_new * dt_new))
+                   + tau.dot(0.5 * (w_old * dt_old + w_new * dt_new)))
         state.projectile_force_last[None] = F
         state.projectile_vel[None] = v_new
         state.projectile_pos[None] += v_new * dt_new

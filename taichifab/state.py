@@ -9,6 +9,7 @@ import numpy as np
 
 from . import backend
 from .backend import ti
+from .fixed_point import FixedSums
 from .model import Model
 
 HUGE_TIME_STEP = 1.0  # s; "no element has reported a stable step yet"
@@ -38,6 +39,8 @@ class State:
       fabric self-contact included; 0 = no contact in that interval); projectile_contacts (the
       contacts among them that involve the projectile: what the outcome rules read); eroded_count
       (elements eroded so far: the outcome's clamp connectivity is recomputed when it changes).
+    Deterministic mode (solver.deterministic): fixed, the integer twins of the shared sums
+      (fixed_point.FixedSums); None otherwise.
     """
 
     def __init__(self, model: Model):
@@ -84,6 +87,10 @@ class State:
         self.external_work = ti.field(ti.f64, shape=())
         self.contact_nodes = ti.field(ti.i32, shape=())
         self.projectile_contacts = ti.field(ti.i32, shape=())
+        # the deterministic mode's integer twins of the shared sums (fixed_point.py); kernels
+        # branch on this flag with ti.static
+        self.deterministic = bool(f.deterministic)
+        self.fixed = FixedSums(n, p) if f.deterministic else None
 
         self.node_alive.fill(1)
         self.quad_alive.fill(1)

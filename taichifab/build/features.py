@@ -29,4 +29,5 @@ def scene_features(scene, materials: list, projectile: PlacedProjectile) -> Feat
         fixed_time_step=solver.time_step_us is not None,
         precision=solver.precision,
         quad_formulation=tgt.meso.formulation if yarns else "one_point",
+        deterministic=solver.deterministic,
     )

@@ -251,11 +251,23 @@ class Solver(Strict):
     force_assembly: Literal["gather", "scatter"] = Field(
         default="gather",
         description="gather: node-centric, deterministic; scatter: element-centric atomic adds")
+    deterministic: bool = Field(
+        default=False,
+        description="sum contact forces and energy accounts in 64-bit integers (order-independent), so two "
+                    "runs of a scene are bit-identical whatever the thread count or order; needs "
+                    "force_assembly: gather")
     output_interval_us: float = Field(default=0.5, gt=0, le=1000, description="history output interval, us")
     energy_error_limit: float = Field(
         default=0.10, gt=0, le=10,
         description="stop the run when the energy balance error exceeds this fraction of the initial energy")
     early_stop: bool = Field(default=True, description="stop once the projectile has rebounded or perforated")
+
+    @model_validator(mode="after")
+    def _deterministic_needs_gather(self):
+        if self.deterministic and self.force_assembly != "gather":
+            raise ValueError("deterministic: true needs force_assembly: gather (scatter adds the element forces "
+                             "atomically, in thread order)")
+        return self
 
 
 class Output(Strict):

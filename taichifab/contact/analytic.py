@@ -9,6 +9,7 @@ opposite of every nodal force.
 """
 
 from ..backend import ti
+from ..fixed_point import FORCE_UNIT_N, add_energy, to_fixed
 from ..geometry.mesh import BoundaryKind
 from ..geometry.projectile import AnalyticShape
 
@@ -94,12 +95,15 @@ def analytic_contact(model: ti.template(), state: ti.template(), shape: ti.templ
                         trial_mag = trial.norm()
                         limit = mu * fn
                         if trial_mag > limit:
-                            state.friction_work[None] += limit * (trial_mag - limit) / k
+                            add_energy(state, "friction_work", limit * (trial_mag - limit) / k)
                             trial = trial * (limit / trial_mag)
                         state.node_friction[i_n] = ti.cast(trial, state.node_friction.dtype)
                         f64c += trial
                     fc = f64c
-                    state.projectile_force[None] += -f64c
+                    if ti.static(state.deterministic):
+                        ti.atomic_add(state.fixed.projectile_force[None], to_fixed(-f64c, FORCE_UNIT_N))
+                    else:
+                        state.projectile_force[None] += -f64c
                     state.contact_nodes[None] += 1
                     state.projectile_contacts[None] += 1
                 elif ti.static(friction):

@@ -35,6 +35,7 @@ import math
 import numpy as np
 
 from ..backend import ti
+from ..fixed_point import add_contact_force, add_energy
 from ..geometry.mesh import BoundaryKind
 from .identity import ContactIdentity, touch_rule
 
@@ -150,6 +151,8 @@ class SurfaceContact:
             hash_segments(model, state, self)
             prefix_buckets(self)
             fill_buckets(model, state, self)
+            if features.deterministic:
+                sort_buckets(self)
             gather_candidates(model, state, self, features.has_erosion)
             self.builds += 1
             launches["contact_build"] += 1
@@ -280,6 +283,22 @@ def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template()):
             b = sc.seg_bucket[i_s]
             slot = ti.atomic_add(sc.bucket_fill[b], 1)
             sc.bucket_items[sc.bucket_start[b] + slot] = i_s
+
+
+@ti.kernel
+def sort_buckets(sc: ti.template()):
+    """Deterministic mode: order each bucket's segments by id (fill_buckets places them in the order
+    the threads arrive), so every node's candidate list, and with it which of two equally deep
+    segments wins, is the same in every run. Insertion sort: a bucket holds a few segments."""
+    for b in range(sc.table_size):
+        start = sc.bucket_start[b]
+        for k in range(start + 1, sc.bucket_start[b + 1]):
+            item = sc.bucket_items[k]
+            j = k - 1
+            while j >= start and sc.bucket_items[j] > item:
+                sc.bucket_items[j + 1] = sc.bucket_items[j]
+                j -= 1
+            sc.bucket_items[j + 1] = item
 
 
 @ti.kernel
@@ -435,10 +454,10 @@ def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(
             ft = ti.min(sc.friction * fn, speed / ((inv_n + inv_s) * dt))
             f -= ft * v_t / speed
             v_now = state.node_vel[i_n] - v_s
-            state.friction_work[None] += ti.f64(ft * (v_now - v_now.dot(nrm) * nrm).norm() * dt)
-    state.node_force_contact[i_n] += f
+            add_energy(state, "friction_work", ft * (v_now - v_now.dot(nrm) * nrm).norm() * dt)
+    add_contact_force(state, i_n, f)
     for a in ti.static(range(4)):
-        state.node_force_contact[conn[a]] += -w[a] * f
+        add_contact_force(state, conn[a], -w[a] * f)
     h_n = model.node_half_thickness[i_n]
     if h_n + h_s > 0.0:
         ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))

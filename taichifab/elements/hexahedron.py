@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import backend
 from ..backend import ti
+from ..fixed_point import FORCE_UNIT_N, add_part, to_fixed
 from ..materials.table import MaterialTable
 from .hex_reference import HexReference, hourglass_stiffness, lame
 
@@ -101,8 +102,11 @@ def hex_forces(model: ti.template(), state: ti.template(), hexes: ti.template(),
             f = -vol * (P @ b)
             for k in ti.static(range(4)):
                 f -= k_hg * G[k, a] * ti.Vector([Q[k, 0], Q[k, 1], Q[k, 2]])
-            state.node_force_int[conn[a]] += f
+            if ti.static(state.deterministic):  # settle_forces adds it to node_force_int
+                ti.atomic_add(state.fixed.solid_internal[conn[a]], to_fixed(f, FORCE_UNIT_N))
+            else:
+                state.node_force_int[conn[a]] += f
         if want_energy:
             w = ti.f64(vol * w_density)
-            state.part_internal[model.projectile_part] += w
-            state.part_hourglass[model.projectile_part] += ti.f64(0.5 * k_hg * (Q * Q).sum())
+            add_part(state, "part_internal", model.projectile_part, w)
+            add_part(state, "part_hourglass", model.projectile_part, ti.f64(0.5 * k_hg * (Q * Q).sum()))

@@ -9,6 +9,7 @@ membrane assembly: no atomics, deterministic.
 """
 
 from ..backend import ti
+from ..fixed_point import add_energy, add_part
 
 
 @ti.func
@@ -51,7 +52,7 @@ def hinge_forces(model: ti.template(), state: ti.template(), quads: ti.template(
         if ti.static(erosion):
             if live and (state.quad_alive[qa] == 0 or state.quad_alive[qb] == 0):
                 hinges.alive[i_h] = ti.i8(0)  # its stored energy leaves with the eroded element
-                state.eroded_energy[None] += hinges.energy[i_h]
+                add_energy(state, "eroded_energy", hinges.energy[i_h])
                 live = False
         if live:
             ca = quads.conn[qa]
@@ -86,7 +87,7 @@ def hinge_forces(model: ti.template(), state: ti.template(), quads: ti.template(
             energy = k * (1.0 - c * c0 - s * s0)
             hinges.energy[i_h] = ti.f64(energy)
             if want_energy:
-                state.part_internal[quads.ply[qa]] += ti.f64(energy)
+                add_part(state, "part_internal", quads.ply[qa], ti.f64(energy))
             # dW/dn1, dW/dn2, dW/de_hat
             g_n1 = -k * (c0 * n2 + s0 * n2.cross(ehat))
             g_n2 = -k * (c0 * n1 + s0 * ehat.cross(n1))

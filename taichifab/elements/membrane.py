@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import backend
 from ..backend import ti
+from ..fixed_point import add_part
 from ..failure import max_principal_stress_2d
 from ..materials.table import MaterialTable
 from .assembly import gather_forces
@@ -75,8 +76,8 @@ def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3
                                              + half_step_work * 0.5 * ti.f64(state.dt_prev[None]))
     if want_energy and failing == 0:  # a failing element's energy goes to the eroded account
         i_p = quads.ply[i_e]
-        state.part_internal[i_p] += strain_energy
-        state.part_hourglass[i_p] += hg_energy
+        add_part(state, "part_internal", i_p, strain_energy)
+        add_part(state, "part_hourglass", i_p, hg_energy)
     if ti.static(scatter):
         if failing == 0:  # a failing element stops contributing force at once
             state.node_force_int[conn[0]] += f0
