@@ -9,7 +9,8 @@ handler launching its own kernels:
   v^{n+1/2} = v^{n-1/2} + a^n (dt^{n-1/2} + dt^{n+1/2}) / 2,  x^{n+1} = x^n + dt^{n+1/2} v^{n+1/2}
   -> blocks after the update (the rigid meshed projectile, rigid_body.py) -> contact travel ->
   analytic projectile and clock.
-dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step). In the deterministic mode
+dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step), the quads' part lowered by the
+bending hinges' highest frequency to 2 / sqrt(omega_m^2 + omega_b^2) (elements/hinge.py). In the deterministic mode
 (solver.deterministic) the shared sums go to integer accumulators (fixed_point.py): the forces
 are settled after the contact handlers, the energy accounts after each energy step. Energies are evaluated at
 t^n: kinetic with v^n = v^{n-1/2} + a^n dt^{n-1/2} / 2; work of contact forces over

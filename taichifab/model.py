@@ -149,11 +149,14 @@ class Model:
         if plan is None:
             return None
         from .elements.hinge import Hinges
-        from .elements.hinge_reference import hinge_plan
+        from .elements.hinge_reference import bending_frequency, hinge_plan
 
         self.hinge_reference = hinge_plan(self.mesh, self.materials, quad_material, plan.bending_thickness,
                                           bending_scale)
-        self.hinges = Hinges(self.hinge_reference, self.mesh.quad_conn, self.fabric_node_count, self.quads)
+        frequency = bending_frequency(self.hinge_reference, self.mesh.quad_conn, self.mesh.node_position,
+                                      self.node_mass_np[:self.fabric_node_count])
+        self.hinges = Hinges(self.hinge_reference, self.mesh.quad_conn, self.fabric_node_count, self.quads,
+                             frequency=frequency)
         return self.hinges
 
     def _hex_block(self, hourglass_coefficient: float):

@@ -44,7 +44,12 @@ def _x(model, state, i_n, positions: ti.template()):
 def hinge_forces(model: ti.template(), state: ti.template(), quads: ti.template(), hinges: ti.template(),
                  erosion: ti.template(),
                  positions: ti.template(), want_energy: ti.i32):
-    """Bending forces and energy of every live hinge."""
+    """Bending forces and energy of every live hinge; first, the hinges' share of the stable step."""
+    for _ in range(1):
+        # the quads' atomic-min is done (their block runs first): their critical step is 2 / omega_m;
+        # with the hinges' highest frequency omega_b the system's is at most 2 / sqrt(omega_m^2 + omega_b^2)
+        half = 0.5 * hinges.frequency * state.dt_stable[None]
+        state.dt_stable[None] = state.dt_stable[None] / ti.sqrt(1.0 + half * half)
     for i_h in range(hinges.count):
         qa = hinges.quads[i_h][0]
         qb = hinges.quads[i_h][1]
@@ -128,17 +133,20 @@ class Hinges:
     quads (H, 2) the two quads of a hinge, edge (H, 2) node ids, edge_local (H, 2) their corner
     index in the first quad, stiffness (H,) N m, cos_rest/sin_rest (H,) of the rest angle, alive
     (H,), energy (H,) J at the last step, slot_force (8H, 3) N, node_start (N+1,) / node_slot
-    (8H,) the node-to-slot incidence for the gather. reference: the numpy HingeReference."""
+    (8H,) the node-to-slot incidence for the gather. reference: the numpy HingeReference.
+    frequency: the hinges' highest natural frequency, rad/s (hinge_reference.bending_frequency,
+    at the reference geometry): it lowers the stable step of the quads, whose block runs first."""
 
     kind = "bending_hinge"
 
-    def __init__(self, ref, conn, node_count, quad_block=None):
+    def __init__(self, ref, conn, node_count, quad_block=None, frequency: float = 0.0):
         from .. import backend
         import numpy as np
 
         self.reference = ref
         self.quad_block = quad_block
         self.count = len(ref.stiffness)
+        self.frequency = float(frequency)
         h = max(self.count, 1)
         real = backend.real
         self.quads = ti.Vector.field(2, ti.i32, shape=h)

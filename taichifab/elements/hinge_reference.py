@@ -93,3 +93,59 @@ def hinge_plan(mesh, materials: list, quad_material: np.ndarray, bending_thickne
         same_group[membrane] = -1 - np.flatnonzero(membrane)
     return build_hinges(mesh.node_position, mesh.quad_conn, mesh.quad_axis, moduli, bending_thickness,
                         same_group=same_group, scale=scale, quad_bending_t3=mesh.quad_bending_t3)
+
+
+def angle_gradients(ref: HingeReference, conn: np.ndarray, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(nodes (H, 8), g (H, 8, 3)): the nodes of each hinge (its two quads' corners) and the
+    gradient of its angle theta with respect to each, rad/m, at ``position`` (N, 3) m: central
+    differences of the kernel's definition (diagonal normals, signed about the edge; an edge node
+    appears twice, each entry its share)."""
+    nodes = np.concatenate([conn[ref.quads[:, 0]], conn[ref.quads[:, 1]]], axis=1)
+    x0 = position[nodes]
+    edge = position[ref.edge[:, 1]] - position[ref.edge[:, 0]]
+    length = np.linalg.norm(edge, axis=1)
+    edge_dir = edge / length[:, None]
+    step = 1e-6 * length  # m: central differences, far above f64 rounding of the angle
+    g = np.zeros(x0.shape)
+    for a in range(8):
+        for c in range(3):
+            plus, minus = x0.copy(), x0.copy()
+            plus[:, a, c] += step
+            minus[:, a, c] -= step
+            g[:, a, c] = (signed_angle(_normals(plus[:, :4]), _normals(plus[:, 4:]), edge_dir)
+                          - signed_angle(_normals(minus[:, :4]), _normals(minus[:, 4:]), edge_dir)) / (2 * step)
+    return nodes, g
+
+
+def bending_frequency(ref: HingeReference, conn: np.ndarray, position: np.ndarray, mass: np.ndarray,
+                      iterations: int = 100) -> float:
+    """Highest natural frequency of the hinges alone, rad/s, at ``position`` (N, 3) m with the
+    lumped ``mass`` (N,) kg: the largest eigenvalue of M^-1/2 K M^-1/2, K = sum_h k_h g_h g_h^T
+    (the hinge stiffness at its rest angle, W = k (theta - theta0)^2 / 2), by power iteration
+    (a Rayleigh quotient: from below, within a few per cent after 100 iterations on the meshes
+    here). Hinges sharing nodes add: it is above every single hinge's k |g|^2 / m. Zero without hinges."""
+    if len(ref.stiffness) == 0:
+        return 0.0
+    nodes, g = angle_gradients(ref, conn, position)
+    n = len(mass)
+    inv_sqrt_m = np.where(mass > 0, 1.0 / np.sqrt(np.where(mass > 0, mass, 1.0)), 0.0)
+    flat = nodes.ravel()
+
+    def apply(v):  # M^-1/2 K M^-1/2 v, v (N, 3)
+        y = (v * inv_sqrt_m[:, None])[nodes]  # (H, 8, 3)
+        s = ref.stiffness * np.einsum("hac,hac->h", g, y)
+        contrib = (s[:, None, None] * g).reshape(-1, 3)
+        out = np.stack([np.bincount(flat, weights=contrib[:, c], minlength=n) for c in range(3)], axis=1)
+        return out * inv_sqrt_m[:, None]
+
+    v = np.random.default_rng(0).standard_normal((n, 3))
+    v /= np.linalg.norm(v)
+    lam = 0.0
+    for _ in range(iterations):
+        w = apply(v)
+        lam = float(np.sum(w * v))
+        norm = np.linalg.norm(w)
+        if norm == 0.0:
+            return 0.0
+        v = w / norm
+    return float(np.sqrt(max(lam, 0.0)))
