@@ -7,7 +7,7 @@ timed, the contact build amortised over the rebuild interval of a 250 m/s impact
 benchmarks/results/scaling_<device>.json and media/scaling_meso.png (nanoseconds per
 element-update by phase against the element count; flat lines mean O(n)).
 
-    python benchmarks/bench_scaling.py [--sizes-mm 8 20 40 80] [--steps 30] [--precision f32]
+    python benchmarks/bench_scaling.py [--sizes-mm 8 20 40 80] [--steps 30] [--precision f32] [--replot]
 """
 
 import argparse
@@ -56,11 +56,11 @@ def plot(rows: list, path: Path) -> None:
     ax.set_xlabel("yarn elements (6 x 7 per yarn, patch of 8-80 mm)")
     ax.set_ylabel("ns per element-update (stacked by phase)")
     ax.set_title("Yarn-level step with contact, f32, 2 CPU cores: cost per element against size")
-    ax.set_ylim(0, max(bottom) * 1.25)
+    ax.set_ylim(0, max(bottom) * 1.6)
     for x, total in zip(n, bottom):
         ax.annotate(f"{total:.0f} ns\n{1e3 / total:.1f} M/s", (x, total), textcoords="offset points",
                     xytext=(0, 6), ha="center", fontsize=8)
-    ax.legend(fontsize=8, ncol=4, loc="lower center")
+    ax.legend(fontsize=8, ncol=2, loc="upper right")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -71,7 +71,13 @@ def main():
     ap.add_argument("--sizes-mm", type=float, nargs="+", default=[8.0, 20.0, 40.0, 80.0])
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--precision", default="f32")
+    ap.add_argument("--replot", action="store_true", help="redraw the PNG from the JSON kept, no measurement")
     args = ap.parse_args()
+    device = f"cpu-{platform.machine()}"
+    if args.replot:
+        plot(json.loads((HERE / "results" / f"scaling_{device}.json").read_text())["results"],
+             HERE.parent / "media" / "scaling_meso.png")
+        return
     rows = []
     for size in args.sizes_mm:
         row = measure(args.precision, size, args.steps)
@@ -79,7 +85,6 @@ def main():
         print(f"{size:5.0f} mm: {row['elements']:8d} elements, {row['step_element_updates_per_s'] / 1e6:5.2f} M "
               "element-updates/s", flush=True)
     per_update = [r["step_seconds"] / r["elements"] for r in rows]
-    device = f"cpu-{platform.machine()}"
     record = dict(benchmark="meso_scaling", device=device, date=time.strftime("%Y-%m-%d"), precision=args.precision,
                   steps=args.steps, results=rows,
                   spread_of_cost_per_update=max(per_update) / min(per_update))
