@@ -27,6 +27,7 @@ result.h5 layout (SI units, names carry units):
   /profiles/t_NN (attrs time_s): {warp, weft}_position_m__uz_m (n, 2), the last ply's cross-sections
     through the impact point at output.profile_times_us
   attrs projectile (label), projectile_kind (analytic_rigid, mesh_rigid, mesh_elastic)
+  root attrs energy_per_ply_J (plies,), eroded_energy_J, friction_energy_J: at the last sample
   /model attrs: material_* (the ply material, SI) and feature_* (the feature record)
 """
 
@@ -73,6 +74,9 @@ def write_result(out_dir: str | Path, result) -> Path:
         a["node_count"] = s["node_count"]
         a["projectile"] = s.get("projectile", "")
         a["projectile_mass_kg"] = s.get("projectile_mass_kg", float("nan"))
+        a["energy_per_ply_J"] = np.asarray(s.get("energy_per_ply_J", []), dtype=float)
+        a["eroded_energy_J"] = s.get("eroded_energy_J", float("nan"))
+        a["friction_energy_J"] = s.get("friction_energy_J", float("nan"))
         a["projectile_kind"] = s.get("projectile_kind", "")
         a["max_deflection_m"] = s["max_deflection_m"]
         a["notes"] = json.dumps(result.notes)

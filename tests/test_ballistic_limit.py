@@ -85,6 +85,41 @@ def test_ply_energies_read_the_last_sample(tmp_path):
     assert ply_energies_J(path) == ([3.0, 6.0, 30.0], 0.5, 0.25)  # ply order 1, 2, 10 (not 1, 10, 2)
 
 
+def test_energies_come_from_the_summary_then_result_h5_then_none(tmp_path):
+    from taichifab.studies.ballistic_limit import run_energies_J
+
+    carried = dict(energy_per_ply_J=[1.0, 2.0], eroded_energy_J=0.5, friction_energy_J=0.25,
+                   result=str(tmp_path / "absent.h5"))
+    assert run_energies_J(carried) == ([1.0, 2.0], 0.5, 0.25)
+    path = tmp_path / "r.h5"
+    with h5py.File(path, "w") as h5:
+        for part in ("kinetic_J", "internal_J", "hourglass_J"):
+            h5.create_dataset(f"history/energy/ply_1/{part}", data=[0.0, 1.0])
+        h5.create_dataset("history/energy/eroded_J", data=[0.0, 0.5])
+        h5.create_dataset("history/energy/friction_J", data=[0.0, 0.25])
+    assert run_energies_J(dict(result=str(path))) == ([3.0], 0.5, 0.25)  # stored before summaries had them
+    per_ply, eroded, friction = run_energies_J(dict(result=str(tmp_path / "absent.h5")))
+    assert per_ply is None and np.isnan(eroded) and np.isnan(friction)
+
+
+def test_a_store_kept_without_result_files_still_reports(tmp_path):
+    ex = FakeExecutor(tmp_path)
+    ballistic_limit(None, ["target.plies=2"], ex, tol_m_s=2.0, residual_points=3, progress=False, n_boot=50)
+    for h5 in (tmp_path / "runs").glob("*/result.h5"):  # as a store copied with its summaries only
+        h5.unlink()
+
+    class StoreFirst(FakeExecutor):  # what every executor does (RunStore.partition): stored runs are not rerun
+        def run(self, requests):
+            stored, to_run = self.store.partition(requests)
+            yield from stored
+            yield from super().run([group[0] for group in to_run.values()])
+
+    again = StoreFirst(tmp_path)
+    rep = ballistic_limit(None, ["target.plies=2"], again, tol_m_s=2.0, residual_points=3, progress=False, n_boot=50)
+    assert not again.requests  # nothing rerun: the summaries are the completion markers
+    assert rep.ply_energy_J == [] and any("no energy per ply" in n for n in rep.notes)
+
+
 class ShortRunExecutor(FakeExecutor):
     """Like FakeExecutor, but a stopping run (v <= V_BL) ends undecided (in_contact_at_end, still
     moving in) unless its end time is at least 4x the scene's: a scene whose end time is too short."""

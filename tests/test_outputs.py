@@ -4,6 +4,7 @@ import json
 
 import h5py
 import numpy as np
+import pytest
 import yaml
 
 from taichifab.runloop.outcome import Outcome, OutcomeTracker
@@ -53,6 +54,14 @@ def test_run_writes_the_result_contract(tmp_path, capsys):
         assert np.isclose(peak["node_displacement_m"][on_axis, 2], a["max_deflection_m"], rtol=1e-6)
         assert 0.0 < peak.attrs["time_s"] <= a["decision_time_s"]
     assert not list(out.glob(".*partial*"))
+    # the summary carries the energies a study's report needs, the same as result.h5's last sample
+    from taichifab.studies.ballistic_limit import ply_energies_J
+
+    with h5py.File(out / "result.h5") as h5:
+        carried = (list(h5.attrs["energy_per_ply_J"]), h5.attrs["eroded_energy_J"], h5.attrs["friction_energy_J"])
+    per_ply, eroded, friction = ply_energies_J(out / "result.h5")
+    assert carried[0] == pytest.approx(per_ply, rel=1e-12) and carried[1] == pytest.approx(eroded, rel=1e-12)
+    assert carried[2] == pytest.approx(friction, rel=1e-12) and eroded > 0.0
 
 
 def test_run_json_summary(tmp_path, capsys):

@@ -46,7 +46,10 @@ class Summary:
     |balance error| over the samples, fraction of the initial energy; eroded_per_ply element
     counts; broken_yarns_per_ply counts (None: no yarns); element_count (quads); projectile
     label, projectile_kind, projectile_elements (hexahedra); node_count; max_deflection_m m
-    (:func:`peak_deflection`); perforation_time_per_ply_s s (NaN: not perforated).
+    (:func:`peak_deflection`); perforation_time_per_ply_s s (NaN: not perforated);
+    energy_per_ply_J the kinetic + internal + hourglass energy each ply holds at the last sample,
+    J (impact side first); eroded_energy_J, friction_energy_J the whole model's eroded-element
+    and frictional energy at the last sample, J (a study's report needs no result.h5 for them).
     """
 
     impact_velocity_m_s: float
@@ -69,6 +72,9 @@ class Summary:
     node_count: int
     max_deflection_m: float
     perforation_time_per_ply_s: list
+    energy_per_ply_J: list
+    eroded_energy_J: float
+    friction_energy_J: float
 
 
 @dataclass
@@ -183,6 +189,11 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         max_deflection_m=peak_deflection(history),
         perforation_time_per_ply_s=perforation_times(history.array("time_s"), history.array("projectile_contacts"),
                                                      history.array("ahead_per_ply")),
+        energy_per_ply_J=[float(sum(history[f"energy/ply_{k + 1}/{part}"][-1]
+                                    for part in ("kinetic_J", "internal_J", "hourglass_J")))
+                          for k in range(history.ply_count)],
+        eroded_energy_J=float(history["energy/eroded_J"][-1]),
+        friction_energy_J=float(history["energy/friction_J"][-1]),
     )
 
 

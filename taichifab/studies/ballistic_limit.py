@@ -9,6 +9,7 @@ in no fixed order, and near V_bl that can change the outcome.) Rendering adds se
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -148,8 +149,12 @@ def _assemble(name, config, overrides, arch, search, fit, note, guess) -> LimitR
     v0, v100 = search.v0_m_s, search.v100_m_s
     v_bl = fit.v_bl_m_s if fit is not None else 0.5 * (v0 + v100)
     nearest = min(search.outcomes, key=lambda x: abs(x.velocity_m_s - v_bl)).summary
-    energies, eroded, friction = ply_energies_J(nearest["result"])
     notes = list(search.notes) + ([note] if note else [])
+    energies, eroded, friction = run_energies_J(nearest)
+    if energies is None:
+        energies, eroded, friction = [], math.nan, math.nan
+        notes.append(f"the run nearest V_bl ({nearest.get('impact_velocity_m_s', math.nan):g} m/s) has no energies in "
+                     "its summary and no result.h5 (a store kept without its result files): no energy per ply")
     undecided = [x.velocity_m_s for x in search.outcomes if x.summary.get("outcome") == "in_contact_at_end"]
     if undecided:
         notes.append(f"{len(undecided)} run(s) reached the end time still pushing the fabric (in_contact_at_end, "
@@ -160,6 +165,19 @@ def _assemble(name, config, overrides, arch, search, fit, note, guess) -> LimitR
     return LimitReport(name, config, list(overrides), arch, search, fit, note, float(v_bl), nearest, energies,
                        eroded, friction, nearest.get("broken_yarns_per_ply"), list(nearest.get("images") or []),
                        0.0, guess, notes)
+
+
+def run_energies_J(summary: dict) -> tuple[list[float] | None, float, float]:
+    """(per-ply energy, eroded, friction), J, at the last sample of a run: from its summary
+    (energy_per_ply_J, eroded_energy_J, friction_energy_J), else from its result.h5
+    (:func:`ply_energies_J`; runs stored before the summary carried them), else (None, nan, nan)."""
+    if summary.get("energy_per_ply_J") is not None:
+        return ([float(e) for e in summary["energy_per_ply_J"]], float(summary.get("eroded_energy_J", math.nan)),
+                float(summary.get("friction_energy_J", math.nan)))
+    result = summary.get("result")
+    if result and Path(result).is_file():
+        return ply_energies_J(result)
+    return None, math.nan, math.nan
 
 
 def ply_energies_J(result_h5: str | Path) -> tuple[list[float], float, float]:
