@@ -51,10 +51,10 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
     shape = setup.projectile
 
     def build():
-        hash_segments(model, state, sc)
-        prefix_buckets(sc)
-        fill_buckets(model, state, sc)
-        gather_candidates(model, state, sc, True)
+        hash_segments(model, state, sc, False)
+        prefix_buckets(sc, False)
+        fill_buckets(model, state, sc, False)
+        gather_candidates(model, state, sc, True, False)
 
     phases = {
         "membrane": lambda: (membrane_forces_full if formulation == "full" else membrane_forces)(
@@ -68,7 +68,7 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
                                                      shape.half_length, shape.fillet, 0.2, 0.1))) if contact else None,
         "integration": lambda: (update_nodes(model, state, False, True, False, True, False, True, 0),
                                 advance_clock(model, state, False, True, shape.mass, model.projectile_part, 0),
-                                track_travel(model, state, sc)),
+                                track_travel(model, state, sc, False)),
     }
     phases = {k: v for k, v in phases.items() if v is not None}
     build()

@@ -53,3 +53,22 @@ MESO = [
 def meso_scene(*overrides):
     """A coarse yarn-level patch: 8 mm square, yarn ends clamped, 2 elements across a yarn."""
     return load_config(None, MESO + list(overrides))
+
+
+def run_probe(tmp_path, script: str, name: str, *args: str, timeout: float = 900):
+    """Run ``script`` (Python source that writes an .npz to the path it is given after the first
+    argument) in a fresh process, ``python script ARG0 OUT ARGS...`` with ARG0 = name; returns the
+    loaded .npz. A process of its own: Taichi's runtime (threads, arch) is per process, and two
+    variants of one kernel module must not share one."""
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    path = tmp_path / "probe.py"
+    path.write_text(script)
+    out = tmp_path / f"{name}.npz"
+    proc = subprocess.run([sys.executable, str(path), name, str(out), *args], capture_output=True, text=True,
+                          timeout=timeout)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return np.load(out)

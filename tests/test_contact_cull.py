@@ -2,12 +2,9 @@
 (a plane reach too large to cull anything) a yarn-level impact steps to bit-identical contact
 forces and displacements, single-threaded."""
 
-import subprocess
-import sys
-
 import numpy as np
 
-from conftest import MESO
+from conftest import MESO, run_probe
 
 _SCRIPT = r"""
 import sys, numpy as np
@@ -31,15 +28,7 @@ np.savez(sys.argv[2], disp=sim.state.node_disp.to_numpy(), vel=sim.state.node_ve
 
 
 def test_plane_cull_drops_no_touching_pair(tmp_path):
-    script = tmp_path / "cull_probe.py"
-    script.write_text(_SCRIPT)
-    out = {}
-    for mode in ("on", "off"):
-        path = tmp_path / f"{mode}.npz"
-        proc = subprocess.run([sys.executable, str(script), mode, str(path)], capture_output=True, text=True,
-                              timeout=600)
-        assert proc.returncode == 0, proc.stderr
-        out[mode] = np.load(path)
+    out = {mode: run_probe(tmp_path, _SCRIPT, mode, timeout=600) for mode in ("on", "off")}
     assert int(out["on"]["contacts"]) > 1000  # yarns and sphere really in contact over the steps
     for key in ("disp", "vel", "projectile"):
         np.testing.assert_array_equal(out["on"][key], out["off"][key])

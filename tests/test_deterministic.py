@@ -3,22 +3,19 @@ integer, so a yarn-level impact with yarn-yarn and projectile contact and erosio
 same bits on one thread and on two; the default mode is unchanged by it; bad combinations are
 refused with the keys named."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
-from conftest import MESO
+from conftest import MESO, run_probe
 
 _SCRIPT = r"""
 import sys, numpy as np
 from taichifab.build import build, finalize
 from taichifab.config import load_config
 from taichifab.integrator import Integrator
-mode, threads, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+out, mode, threads = sys.argv[2], sys.argv[3], int(sys.argv[4])
 loaded = load_config(None, %r + ["projectile.velocity_m_s=400", "projectile.standoff_mm=0",
-                                 "solver.deterministic=" + mode] + sys.argv[4:])
+                                 "solver.deterministic=" + mode] + sys.argv[5:])
 sim = finalize(build(loaded.scene), "cpu", threads=threads)
 integ = Integrator(sim.model, sim.state, sim.surface)
 for step in range(500):
@@ -34,13 +31,7 @@ np.savez(out, disp=s.node_disp.to_numpy(), vel=s.node_vel.to_numpy(), alive=s.qu
 
 
 def _step(tmp_path, name, mode, threads, *extra):
-    script = tmp_path / "deterministic_probe.py"
-    script.write_text(_SCRIPT)
-    path = tmp_path / f"{name}.npz"
-    proc = subprocess.run([sys.executable, str(script), mode, str(threads), str(path), *extra],
-                          capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return np.load(path)
+    return run_probe(tmp_path, _SCRIPT, name, mode, str(threads), *extra)
 
 
 def _assert_same_bits(a, b):

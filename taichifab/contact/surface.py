@@ -61,10 +61,14 @@ class SurfaceContact:
     disp_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
     motion since the build, m; overflow (scalar) 1 when a candidate list was full;
     max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset.
+    device_decision: the rebuild is decided on the device (rebuild, set by track_travel; the build
+    kernels launched every step, idle unless it is set; build_count counts the builds): the
+    default on cuda, so the step loop reads nothing back; on the CPU the host reads travel once a
+    step and launches the build only when it is due (tests/test_rebuild_decision.py: the same bits).
     """
 
     def __init__(self, model, identity: ContactIdentity, capacity: int | None, penalty_scale: float,
-                 friction: float, margin: float | None = None):
+                 friction: float, margin: float | None = None, device_decision: bool | None = None):
         from .. import backend
 
         mesh = model.mesh
@@ -140,36 +144,52 @@ class SurfaceContact:
         self.travel = ti.field(backend.real, shape=())
         self.overflow = ti.field(ti.i32, shape=())
         self.max_overlap_ratio = ti.field(ti.f64, shape=())
-        self.builds = 0
+        # whether the broad phase is rebuilt this step: decided on the device (track_travel sets
+        # rebuild, the build kernels run every step and do nothing unless it is set) on a GPU,
+        # where a host read every step would stall the queue; on the host on a CPU, where the
+        # launches of a build that does nothing would cost more than the read
+        self.device_decision = (backend.current() or ("cpu",))[0] == "cuda" if device_decision is None \
+            else bool(device_decision)
+        self.rebuild = ti.field(ti.i32, shape=())
+        self.build_count = ti.field(ti.i32, shape=())
+        self.rebuild[None] = 1
+        self._host_builds = 0
 
     kind = "single_surface"
 
     def forces(self, model, state, features, launches) -> None:
         """Rebuild the broad phase when nodes moved half its margin, then the node-to-segment
         penalty and friction forces at x^n into node_force_contact."""
-        if self.needs_rebuild():
-            hash_segments(model, state, self)
-            prefix_buckets(self)
-            fill_buckets(model, state, self)
+        guarded = self.device_decision
+        if guarded or self.needs_rebuild():
+            hash_segments(model, state, self, guarded)
+            prefix_buckets(self, guarded)
+            fill_buckets(model, state, self, guarded)
             if features.deterministic:
-                sort_buckets(self)
-            gather_candidates(model, state, self, features.has_erosion)
-            self.builds += 1
-            launches["contact_build"] += 1
+                sort_buckets(self, guarded)
+            gather_candidates(model, state, self, features.has_erosion, guarded)
+            self._host_builds += 0 if guarded else 1
+            launches["contact_build_checked" if guarded else "contact_build"] += 1
         segment_centres(model, state, self)
         surface_contact_forces(model, state, self, self.friction > 0.0, features.has_erosion)
         launches["surface_contact_forces"] += 1
 
     def after_update(self, model, state, features, launches) -> None:
         """The largest node travel since the last build (decides the next rebuild)."""
-        track_travel(model, state, self)
+        track_travel(model, state, self, self.device_decision)
 
     @staticmethod
     def kernels() -> dict:
         return dict(surface_contact_forces=surface_contact_forces, gather_candidates=gather_candidates)
 
+    @property
+    def builds(self) -> int:
+        """Broad-phase builds so far (one device read when the device decides)."""
+        return int(self.build_count[None]) if self.device_decision else self._host_builds
+
     def needs_rebuild(self) -> bool:
-        return self.builds == 0 or float(self.travel[None]) > 0.5 * self.margin
+        """Host decision (CPU): the first step, or a node moved half the margin since the last build."""
+        return self._host_builds == 0 or float(self.travel[None]) > 0.5 * self.margin
 
 
 @ti.func
@@ -217,14 +237,25 @@ def _segment_alive(state, sc, i_s):
     return alive
 
 
+@ti.func
+def _due(sc: ti.template(), guarded: ti.template()):
+    """Whether the build kernels work this step: always when the host decided to launch them;
+    when the device decides (guarded), only while sc.rebuild is set."""
+    due = True
+    if ti.static(guarded):
+        due = sc.rebuild[None] != 0
+    return due
+
+
 @ti.kernel
-def hash_segments(model: ti.template(), state: ti.template(), sc: ti.template()):
+def hash_segments(model: ti.template(), state: ti.template(), sc: ti.template(), guarded: ti.template()):
     """Count live segments per hash bucket."""
     for b in range(sc.table_size):
-        sc.bucket_count[b] = 0
-        sc.bucket_fill[b] = 0
+        if _due(sc, guarded):
+            sc.bucket_count[b] = 0
+            sc.bucket_fill[b] = 0
     for i_s in range(sc.segment_count):
-        if _segment_alive(state, sc, i_s):
+        if _due(sc, guarded) and _segment_alive(state, sc, i_s):
             conn = sc.seg_conn[i_s]
             centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
                              + _position(model, state, conn[2]) + _position(model, state, conn[3]))
@@ -267,32 +298,34 @@ def segment_centres(model: ti.template(), state: ti.template(), sc: ti.template(
 
 
 @ti.kernel
-def prefix_buckets(sc: ti.template()):
+def prefix_buckets(sc: ti.template(), guarded: ti.template()):
     """Exclusive prefix sum of the bucket counts (serial: cheap next to the queries)."""
     ti.loop_config(serialize=True)
     for b in range(sc.table_size):
-        if b == 0:
-            sc.bucket_start[0] = 0
-        sc.bucket_start[b + 1] = sc.bucket_start[b] + sc.bucket_count[b]
+        if _due(sc, guarded):
+            if b == 0:
+                sc.bucket_start[0] = 0
+            sc.bucket_start[b + 1] = sc.bucket_start[b] + sc.bucket_count[b]
 
 
 @ti.kernel
-def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template()):
+def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template(), guarded: ti.template()):
     for i_s in range(sc.segment_count):
-        if _segment_alive(state, sc, i_s):
+        if _due(sc, guarded) and _segment_alive(state, sc, i_s):
             b = sc.seg_bucket[i_s]
             slot = ti.atomic_add(sc.bucket_fill[b], 1)
             sc.bucket_items[sc.bucket_start[b] + slot] = i_s
 
 
 @ti.kernel
-def sort_buckets(sc: ti.template()):
+def sort_buckets(sc: ti.template(), guarded: ti.template()):
     """Deterministic mode: order each bucket's segments by id (fill_buckets places them in the order
     the threads arrive), so every node's candidate list, and with it which of two equally deep
     segments wins, is the same in every run. Insertion sort: a bucket holds a few segments."""
     for b in range(sc.table_size):
         start = sc.bucket_start[b]
-        for k in range(start + 1, sc.bucket_start[b + 1]):
+        end = sc.bucket_start[b + 1] if _due(sc, guarded) else start
+        for k in range(start + 1, end):
             item = sc.bucket_items[k]
             j = k - 1
             while j >= start and sc.bucket_items[j] > item:
@@ -302,43 +335,48 @@ def sort_buckets(sc: ti.template()):
 
 
 @ti.kernel
-def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.template(), erosion: ti.template()):
+def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.template(), erosion: ti.template(),
+                      guarded: ti.template()):
     """Candidate segments of every live free node; remember the displacement at the build."""
     margin = sc.margin
     for i_n in range(model.node_count):
-        count = 0
-        sc.disp_at_build[i_n] = state.node_disp[i_n]
-        live = model.node_boundary[i_n] != BoundaryKind.FIXED
-        if ti.static(erosion):
-            live = live and state.node_alive[i_n] != 0
-        if live:
-            x = _position(model, state, i_n)
-            h_n = model.node_half_thickness[i_n]
-            c0 = _cell(x, sc.cell_size)
-            me = sc.node_identity[i_n]
-            buckets = ti.Vector([0] * 27)
-            for cell in ti.static(range(27)):
-                b = _hash(c0 + ti.Vector([cell // 9 - 1, (cell // 3) % 3 - 1, cell % 3 - 1]), sc.table_size)
-                buckets[cell] = b
-                repeated = False  # two neighbour cells can hash to one bucket: scan it once
-                for earlier in ti.static(range(cell)):
-                    if buckets[earlier] == b:
-                        repeated = True
-                if not repeated:
-                    for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
-                        i_e = sc.bucket_items[k]
-                        # within reach until the next build: the segment's own bound, the node's
-                        # half thickness and the margin (both move at most margin / 2 until then)
-                        reach = sc.seg_bound[i_e] + h_n + margin
-                        if (sc.seg_centre[i_e] - x).norm_sqr() < reach * reach:  # the rule only for those near
-                            if may_touch(me, sc.seg_identity[i_e]):
-                                if count < sc.capacity:
-                                    sc.candidates[i_n, count] = i_e
-                                    count += 1
-                                else:
-                                    sc.overflow[None] = 1
-        sc.candidate_count[i_n] = count
-    sc.travel[None] = 0.0
+        if _due(sc, guarded):
+            count = 0
+            sc.disp_at_build[i_n] = state.node_disp[i_n]
+            live = model.node_boundary[i_n] != BoundaryKind.FIXED
+            if ti.static(erosion):
+                live = live and state.node_alive[i_n] != 0
+            if live:
+                x = _position(model, state, i_n)
+                h_n = model.node_half_thickness[i_n]
+                c0 = _cell(x, sc.cell_size)
+                me = sc.node_identity[i_n]
+                buckets = ti.Vector([0] * 27)
+                for cell in ti.static(range(27)):
+                    b = _hash(c0 + ti.Vector([cell // 9 - 1, (cell // 3) % 3 - 1, cell % 3 - 1]), sc.table_size)
+                    buckets[cell] = b
+                    repeated = False  # two neighbour cells can hash to one bucket: scan it once
+                    for earlier in ti.static(range(cell)):
+                        if buckets[earlier] == b:
+                            repeated = True
+                    if not repeated:
+                        for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
+                            i_e = sc.bucket_items[k]
+                            # within reach until the next build: the segment's own bound, the node's
+                            # half thickness and the margin (both move at most margin / 2 until then)
+                            reach = sc.seg_bound[i_e] + h_n + margin
+                            if (sc.seg_centre[i_e] - x).norm_sqr() < reach * reach:  # the rule only for those near
+                                if may_touch(me, sc.seg_identity[i_e]):
+                                    if count < sc.capacity:
+                                        sc.candidates[i_n, count] = i_e
+                                        count += 1
+                                    else:
+                                        sc.overflow[None] = 1
+            sc.candidate_count[i_n] = count
+    if _due(sc, guarded):
+        sc.travel[None] = 0.0
+        sc.build_count[None] += 1
+        sc.rebuild[None] = 0
 
 
 @ti.func
@@ -581,7 +619,11 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
 
 
 @ti.kernel
-def track_travel(model: ti.template(), state: ti.template(), sc: ti.template()):
-    """Largest node motion since the last candidate build, m."""
+def track_travel(model: ti.template(), state: ti.template(), sc: ti.template(), decide: ti.template()):
+    """Largest node motion since the last candidate build, m; with ``decide`` (the device decides),
+    whether the next step rebuilds (a node moved half the margin)."""
     for i_n in range(model.node_count):
         ti.atomic_max(sc.travel[None], (state.node_disp[i_n] - sc.disp_at_build[i_n]).norm())
+    if ti.static(decide):
+        if sc.travel[None] > 0.5 * sc.margin:
+            sc.rebuild[None] = 1
