@@ -22,7 +22,8 @@ def test_three_ply_stack_is_pierced_ply_by_ply_and_the_balance_closes():
     r = simulator.run(load_config(shipped_config("plies_3.yaml"), ["fidelity=quick", "projectile.velocities_m_s=null",
                                                            "projectile.velocity_m_s=600", "solver.end_time_us=15",
                                                            "solver.output_interval_us=0.1", "output.images=false",
-                                                           "output.profile_times_us=[1, 2]"]),
+                                                           "output.profile_times_us=[1, 2]",
+                                                           "solver.deterministic=true"]),
                       progress=False)
     s, h = r.summary, r.history
     assert np.all(np.isfinite(h["energy/total_J"]))
@@ -32,9 +33,11 @@ def test_three_ply_stack_is_pierced_ply_by_ply_and_the_balance_closes():
     t1, t2, t3 = s["perforation_time_per_ply_s"]
     assert np.all(np.isfinite([t1, t2, t3])) and s["residual_velocity_m_s"] > 500
     # all three are pierced within a couple of microseconds, in an order that is NOT asserted: at
-    # this speed the flat face of the FSP loads the stack together and the order changes from run
-    # to run (contact forces are summed in parallel, in no fixed order): five runs gave
-    # 3.3/3.6/4.2, 3.8/3.5/3.8, 3.3/3.5/4.3, 3.3/3.6/4.6 and 3.3/3.6/3.1 us (open finding)
+    # this speed the flat face of the FSP loads the stack together. In the default mode the order
+    # and the spread change from run to run (contact forces summed in parallel, in no fixed
+    # order): five runs gave 3.3/3.6/4.2, 3.8/3.5/3.8, 3.3/3.5/4.3, 3.3/3.6/4.6 and 3.3/3.6/3.1 us,
+    # and one under load at 0.2.0.dev1 2.8 to 5.0 us. So the run is deterministic here
+    # (solver.deterministic): 4.5/3.6/3.6 us at 0.2.0.dev1, on any thread count
     assert max(t1, t2, t3) - min(t1, t2, t3) < 2e-6
     assert len(r.final["profiles"]) == 2 and r.final["profiles"][1][1]["warp"].shape[1] == 2
 
