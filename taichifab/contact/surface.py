@@ -61,10 +61,11 @@ class SurfaceContact:
     disp_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
     motion since the build, m; overflow (scalar) 1 when a candidate list was full;
     max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset.
-    device_decision: the rebuild is decided on the device (rebuild, set by track_travel; the build
-    kernels launched every step, idle unless it is set; build_count counts the builds): the
-    default on cuda, so the step loop reads nothing back; on the CPU the host reads travel once a
-    step and launches the build only when it is due (tests/test_rebuild_decision.py: the same bits).
+    rebuild (scalar) 1 when the next step rebuilds, set by track_travel (the one rule); build_count
+    (scalar) builds so far. device_decision: the build kernels are launched every step and idle
+    unless rebuild is set: the default on cuda, so the step loop reads nothing back; on the CPU
+    the host reads rebuild once a step and launches the build only when it is due
+    (tests/test_rebuild_decision.py: the same bits).
     """
 
     def __init__(self, model, identity: ContactIdentity, capacity: int | None, penalty_scale: float,
@@ -150,10 +151,9 @@ class SurfaceContact:
         # launches of a build that does nothing would cost more than the read
         self.device_decision = (backend.current() or ("cpu",))[0] == "cuda" if device_decision is None \
             else bool(device_decision)
-        self.rebuild = ti.field(ti.i32, shape=())
+        self.rebuild = ti.field(ti.i32, shape=())  # set by track_travel (and for the first step)
         self.build_count = ti.field(ti.i32, shape=())
         self.rebuild[None] = 1
-        self._host_builds = 0
 
     kind = "single_surface"
 
@@ -168,7 +168,6 @@ class SurfaceContact:
             if features.deterministic:
                 sort_buckets(self, guarded)
             gather_candidates(model, state, self, features.has_erosion, guarded)
-            self._host_builds += 0 if guarded else 1
             launches["contact_build_checked" if guarded else "contact_build"] += 1
         segment_centres(model, state, self)
         surface_contact_forces(model, state, self, self.friction > 0.0, features.has_erosion)
@@ -176,7 +175,7 @@ class SurfaceContact:
 
     def after_update(self, model, state, features, launches) -> None:
         """The largest node travel since the last build (decides the next rebuild)."""
-        track_travel(model, state, self, self.device_decision)
+        track_travel(model, state, self)
 
     @staticmethod
     def kernels() -> dict:
@@ -184,12 +183,13 @@ class SurfaceContact:
 
     @property
     def builds(self) -> int:
-        """Broad-phase builds so far (one device read when the device decides)."""
-        return int(self.build_count[None]) if self.device_decision else self._host_builds
+        """Broad-phase builds so far (a device read)."""
+        return int(self.build_count[None])
 
     def needs_rebuild(self) -> bool:
-        """Host decision (CPU): the first step, or a node moved half the margin since the last build."""
-        return self._host_builds == 0 or float(self.travel[None]) > 0.5 * self.margin
+        """Host decision (CPU): the flag track_travel set (the first step, or a node moved half the
+        margin since the last build), read once a step."""
+        return bool(self.rebuild[None])
 
 
 @ti.func
@@ -619,11 +619,10 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
 
 
 @ti.kernel
-def track_travel(model: ti.template(), state: ti.template(), sc: ti.template(), decide: ti.template()):
-    """Largest node motion since the last candidate build, m; with ``decide`` (the device decides),
-    whether the next step rebuilds (a node moved half the margin)."""
+def track_travel(model: ti.template(), state: ti.template(), sc: ti.template()):
+    """Largest node motion since the last candidate build, m, and the one rebuild rule: the next
+    step rebuilds once a node moved half the margin (read by the host or by the build kernels)."""
     for i_n in range(model.node_count):
         ti.atomic_max(sc.travel[None], (state.node_disp[i_n] - sc.disp_at_build[i_n]).norm())
-    if ti.static(decide):
-        if sc.travel[None] > 0.5 * sc.margin:
-            sc.rebuild[None] = 1
+    if sc.travel[None] > 0.5 * sc.margin:
+        sc.rebuild[None] = 1
