@@ -7,10 +7,15 @@ each node and segment carries its kind (yarn, membrane, projectile), ply and yar
 come from one mechanism. Segments of eroded elements drop out at once (the alive flag is read
 every step).
 
-Broad phase (LS-DYNA style bucket sort): segment centroids are hashed into cells of size
->= (segment reach + search radius); each node gathers the segments of the 27 cells around it
-whose centroid is close enough, into a fixed-capacity candidate list (overflow is flagged and
-stops the run with the knob to raise). The lists are rebuilt when any node has moved more than
+Broad phase (LS-DYNA style bucket sort on a grid per size level): a segment's reach R (its own
+bound, the thickest node's half thickness and the margin) puts it in one of a few size levels
+(size_levels: yarn segments, membrane segments and a projectile's faces differ up to 2.3x in R),
+and its centroid is hashed into a cell of its level, of size >= the level's largest R; each node
+gathers, level by level, the segments of the 27 cells around it whose centroid is close enough,
+into a fixed-capacity candidate list (overflow is flagged and stops the run with the knob to
+raise). One grid sized for the largest segment made every yarn node scan 2.8x (rabb_2ply) to
+4.6x (plies_10) the bucket entries (benchmarks/bench_broad_phase.py); the candidates are the same
+set either way (tests/test_broad_phase.py, against brute force). The lists are rebuilt when any node has moved more than
 half the search margin since the last build, so no contact can be missed between builds.
 
 Narrow phase: closest point of the node on the segment (two triangles), overlap
@@ -39,7 +44,58 @@ from ..fixed_point import add_contact_force, add_energy
 from ..geometry.mesh import BoundaryKind
 from .identity import ContactIdentity, touch_rule
 
-HASH_PRIMES = (73856093, 19349663, 83492791)
+HASH_PRIMES = (73856093, 19349663, 83492791, 48397133)
+
+MAX_SIZE_LEVELS = 4
+"""Most grids the broad phase can hold (SurfaceContact(max_levels=))."""
+
+SIZE_LEVELS = 2
+"""Grids of the broad phase by default. Each costs every node near its segments 27 bucket visits
+and short bucket scans: on rabb_2ply two levels (the yarn segments; the membrane and the
+projectile's faces) gathered fastest, three and four slower (benchmarks/bench_broad_phase.py)."""
+
+LEVEL_RATIO = 1.1
+"""Largest ratio of reaches within one size level before the merging (size_levels)."""
+
+EMPTY_BOX = 1 << 30
+"""Cell index beyond any occupied one: an empty level's box is (EMPTY_BOX, -EMPTY_BOX)."""
+
+CELL_SLACK = 1.001
+"""Cell size over the level's largest reach, so that rounding in floor(x / cell) can never put a
+node two cells from a segment it may touch."""
+
+
+def size_levels(reach, max_levels: int = SIZE_LEVELS, ratio: float = LEVEL_RATIO):
+    """Group segments by reach for the broad phase's grids: (level of each segment (S,) int,
+    the largest reach of each level (L,), m), levels in increasing reach.
+
+    reach (S,) m: a segment's bound + the thickest node's half thickness + the margin. Segments
+    are first grouped so that no level spans more than ``ratio`` in reach; then, while there are
+    more than ``max_levels`` levels, the neighbouring pair whose merge adds least to the cost
+    model sum over levels of (count x cell^2) is merged (a node scans 27 cells of its level, on a
+    surface: the segments it meets grow with the cell's area). One level when all segments are
+    alike (a uniform yarn mesh)."""
+    reach = np.asarray(reach, dtype=np.float64)
+    if reach.size == 0:
+        return np.zeros(0, dtype=np.int64), (1.0,)
+    order = np.sort(reach)
+    groups = [[0, order[0]]]  # [count, largest reach], increasing
+    start = order[0]
+    for r in order:
+        if r > ratio * start:
+            groups.append([0, r])
+            start = r
+        groups[-1][0] += 1
+        groups[-1][1] = r
+    while len(groups) > max_levels:
+        added = [(groups[i][0] + groups[i + 1][0]) * groups[i + 1][1] ** 2
+                 - groups[i][0] * groups[i][1] ** 2 - groups[i + 1][0] * groups[i + 1][1] ** 2
+                 for i in range(len(groups) - 1)]
+        i = int(np.argmin(added))
+        groups[i:i + 2] = [[groups[i][0] + groups[i + 1][0], groups[i + 1][1]]]
+    tops = np.array([g[1] for g in groups])
+    level = np.searchsorted(tops, reach, side="left")
+    return np.minimum(level, len(tops) - 1), tuple(float(t) for t in tops)
 
 
 @ti.data_oriented
@@ -54,9 +110,14 @@ class SurfaceContact:
     seg_group (S,) dense contact group (ContactIdentity.segment_groups); has_solid: the projectile's
     faces are in (their narrow phase takes the nearest face with a signed distance, so a node
     that got inside the solid is still pushed out, not through);
-    cell_size m; search_radius m (largest pair distance considered, margin included);
+    level_cells (L,) cell size of each size level, m (size_levels), level_count L; seg_level (S,)
+    a segment's level; search_radius m (largest pair distance considered, margin included);
     margin m; capacity candidates per node;
-    bucket_count/bucket_start/bucket_fill (H,), bucket_items (S,) the hash table;
+    bucket_count/bucket_start/bucket_fill (H,), bucket_items (S,) the hash table over (level,
+    cell), and in the same order what a node's scan reads, so that it reads memory in sequence:
+    item_key (S, 4) the (cell, level) a segment was hashed into (a bucket holds other cells'
+    segments too: a node takes only those of the cell it visits, so none twice), item_sphere
+    (S, 4) (centroid at the build, m; seg_bound, m);
     candidates (N, capacity) segment ids, candidate_count (N,);
     disp_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
     motion since the build, m; overflow (scalar) 1 when a candidate list was full;
@@ -65,13 +126,17 @@ class SurfaceContact:
     (scalar) builds so far. device_decision: the build kernels are launched every step and idle
     unless rebuild is set: the default on cuda, so the step loop reads nothing back; on the CPU
     the host reads rebuild once a step and launches the build only when it is due
-    (tests/test_rebuild_decision.py: the same bits).
+    (tests/test_rebuild_decision.py: the same bits). max_levels: size levels of the broad phase
+    (1: one grid sized for the largest segment, what benchmarks/bench_broad_phase.py compares).
     """
 
     def __init__(self, model, identity: ContactIdentity, capacity: int | None, penalty_scale: float,
-                 friction: float, margin: float | None = None, device_decision: bool | None = None):
+                 friction: float, margin: float | None = None, device_decision: bool | None = None,
+                 max_levels: int = SIZE_LEVELS):
         from .. import backend
 
+        if not 1 <= max_levels <= MAX_SIZE_LEVELS:
+            raise ValueError(f"max_levels={max_levels}: the broad phase has 1 to {MAX_SIZE_LEVELS} size levels")
         mesh = model.mesh
         e, n = model.quad_count, model.node_count
         faces = np.asarray(model.solid_faces, dtype=np.int64)
@@ -93,11 +158,15 @@ class SurfaceContact:
         r_typical = float(np.median(np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2).max(axis=1)))
         self.margin = float(margin if margin is not None else max(2.0 * h_typical, 0.25 * r_typical))
         self.search_radius = 2.0 * h_max + self.margin
-        self.cell_size = 1.1 * reach + self.search_radius  # >= any segment's bound + h_node + margin
         self.reach = reach
         self.h_max = h_max
         seg_radius = np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2).max(axis=1)
         seg_bound = 1.1 * seg_radius + model.node_half_thickness_np[seg_conn].max(axis=1)
+        # a node within seg_bound + h_node + margin of a segment's centroid lies in the 27 cells
+        # around the centroid's cell when the cell is at least that reach (0.1 % over: rounding)
+        seg_level, level_cells = size_levels(seg_bound + h_max + self.margin, max_levels)
+        self.level_cells = tuple(CELL_SLACK * c for c in level_cells)
+        self.level_count = len(self.level_cells)
         if capacity is None:
             # segment centroids within the reach of a node: three layers (the crossing yarn, the
             # node's neighbours, the next ply) at one centroid per small segment area; twice that
@@ -131,7 +200,17 @@ class SurfaceContact:
         self.bucket_fill = ti.field(ti.i32, shape=self.table_size)
         self.bucket_items = ti.field(ti.i32, shape=s_count)
         self.seg_bucket = ti.field(ti.i32, shape=s_count)
-        self.seg_centre = ti.Vector.field(3, backend.real, shape=s_count)
+        self.seg_level = ti.field(ti.i32, shape=s_count)  # the size level (static)
+        self.seg_key = ti.Vector.field(4, ti.i32, shape=s_count)  # (cell, level) at the last build
+        self.item_key = ti.Vector.field(4, ti.i32, shape=s_count)
+        self.item_sphere = ti.Vector.field(4, backend.real, shape=s_count)
+        self.seg_centre = ti.Vector.field(3, backend.real, shape=s_count)  # centroid at the last build, m
+        self.level_cell = ti.field(backend.real, shape=MAX_SIZE_LEVELS)  # cell size per level, m
+        self.level_lo = ti.Vector.field(3, ti.i32, shape=MAX_SIZE_LEVELS)  # occupied cells, per level
+        self.level_hi = ti.Vector.field(3, ti.i32, shape=MAX_SIZE_LEVELS)
+        if self.segment_count:
+            backend.load(self.seg_level, seg_level.astype(np.int32))
+        backend.load(self.level_cell, np.array(self.level_cells + (1.0,) * (MAX_SIZE_LEVELS - self.level_count)))
         # the narrow phase's culling data, refreshed every step (segment_centres)
         self.seg_sphere = ti.Vector.field(4, backend.real, shape=s_count)
         self.seg_plane = ti.Vector.field(4, backend.real, shape=s_count)
@@ -165,9 +244,7 @@ class SurfaceContact:
             hash_segments(model, state, self, guarded)
             prefix_buckets(self, guarded)
             fill_buckets(model, state, self, guarded)
-            if features.deterministic:
-                sort_buckets(self, guarded)
-            gather_candidates(model, state, self, features.has_erosion, guarded)
+            gather_candidates(model, state, self, features.has_erosion, guarded, features.deterministic)
             launches["contact_build_checked" if guarded else "contact_build"] += 1
         segment_centres(model, state, self)
         surface_contact_forces(model, state, self, self.friction > 0.0, features.has_erosion)
@@ -199,8 +276,8 @@ def _cell(x, cell_size):
 
 
 @ti.func
-def _hash(c, table_size):
-    h = (c[0] * HASH_PRIMES[0]) ^ (c[1] * HASH_PRIMES[1]) ^ (c[2] * HASH_PRIMES[2])
+def _hash(c, level, table_size):
+    h = (c[0] * HASH_PRIMES[0]) ^ (c[1] * HASH_PRIMES[1]) ^ (c[2] * HASH_PRIMES[2]) ^ (level * HASH_PRIMES[3])
     return h & (table_size - 1)
 
 
@@ -249,20 +326,29 @@ def _due(sc: ti.template(), guarded: ti.template()):
 
 @ti.kernel
 def hash_segments(model: ti.template(), state: ti.template(), sc: ti.template(), guarded: ti.template()):
-    """Count live segments per hash bucket."""
+    """Count live segments per hash bucket; the box of each level's occupied cells."""
     for b in range(sc.table_size):
         if _due(sc, guarded):
             sc.bucket_count[b] = 0
             sc.bucket_fill[b] = 0
+            if b < MAX_SIZE_LEVELS:
+                sc.level_lo[b] = ti.Vector([EMPTY_BOX, EMPTY_BOX, EMPTY_BOX])
+                sc.level_hi[b] = -ti.Vector([EMPTY_BOX, EMPTY_BOX, EMPTY_BOX])
     for i_s in range(sc.segment_count):
         if _due(sc, guarded) and _segment_alive(state, sc, i_s):
             conn = sc.seg_conn[i_s]
             centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
                              + _position(model, state, conn[2]) + _position(model, state, conn[3]))
-            b = _hash(_cell(centre, sc.cell_size), sc.table_size)
+            level = sc.seg_level[i_s]
+            cell = _cell(centre, sc.level_cell[level])
+            b = _hash(cell, level, sc.table_size)
             sc.seg_bucket[i_s] = b
+            sc.seg_key[i_s] = ti.Vector([cell[0], cell[1], cell[2], level])
             sc.seg_centre[i_s] = centre
             ti.atomic_add(sc.bucket_count[b], 1)
+            for a in ti.static(range(3)):
+                ti.atomic_min(sc.level_lo[level][a], cell[a])
+                ti.atomic_max(sc.level_hi[level][a], cell[a])
 
 
 @ti.kernel
@@ -313,31 +399,19 @@ def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template(), 
     for i_s in range(sc.segment_count):
         if _due(sc, guarded) and _segment_alive(state, sc, i_s):
             b = sc.seg_bucket[i_s]
-            slot = ti.atomic_add(sc.bucket_fill[b], 1)
-            sc.bucket_items[sc.bucket_start[b] + slot] = i_s
-
-
-@ti.kernel
-def sort_buckets(sc: ti.template(), guarded: ti.template()):
-    """Deterministic mode: order each bucket's segments by id (fill_buckets places them in the order
-    the threads arrive), so every node's candidate list, and with it which of two equally deep
-    segments wins, is the same in every run. Insertion sort: a bucket holds a few segments."""
-    for b in range(sc.table_size):
-        start = sc.bucket_start[b]
-        end = sc.bucket_start[b + 1] if _due(sc, guarded) else start
-        for k in range(start + 1, end):
-            item = sc.bucket_items[k]
-            j = k - 1
-            while j >= start and sc.bucket_items[j] > item:
-                sc.bucket_items[j + 1] = sc.bucket_items[j]
-                j -= 1
-            sc.bucket_items[j + 1] = item
+            k = sc.bucket_start[b] + ti.atomic_add(sc.bucket_fill[b], 1)
+            sc.bucket_items[k] = i_s
+            sc.item_key[k] = sc.seg_key[i_s]
+            centre = sc.seg_centre[i_s]
+            sc.item_sphere[k] = ti.Vector([centre[0], centre[1], centre[2], sc.seg_bound[i_s]])
 
 
 @ti.kernel
 def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.template(), erosion: ti.template(),
-                      guarded: ti.template()):
-    """Candidate segments of every live free node; remember the displacement at the build."""
+                      guarded: ti.template(), ordered: ti.template()):
+    """Candidate segments of every live free node; remember the displacement at the build.
+    ordered (the deterministic mode): each list sorted by segment id, so which of two equally near
+    segments a node takes depends on the segments, not on the grid or the order threads filled it."""
     margin = sc.margin
     for i_n in range(model.node_count):
         if _due(sc, guarded):
@@ -349,29 +423,44 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
             if live:
                 x = _position(model, state, i_n)
                 h_n = model.node_half_thickness[i_n]
-                c0 = _cell(x, sc.cell_size)
                 me = sc.node_identity[i_n]
-                buckets = ti.Vector([0] * 27)
-                for cell in ti.static(range(27)):
-                    b = _hash(c0 + ti.Vector([cell // 9 - 1, (cell // 3) % 3 - 1, cell % 3 - 1]), sc.table_size)
-                    buckets[cell] = b
-                    repeated = False  # two neighbour cells can hash to one bucket: scan it once
-                    for earlier in ti.static(range(cell)):
-                        if buckets[earlier] == b:
-                            repeated = True
-                    if not repeated:
+                for level in range(sc.level_count):
+                    c0 = _cell(x, sc.level_cell[level])
+                    lo = sc.level_lo[level]
+                    hi = sc.level_hi[level]
+                    # a level whose segments all lie two cells or more away (a projectile's faces,
+                    # the membrane seen from the centre of the yarns) costs a node no visit
+                    inside = True
+                    for a in ti.static(range(3)):
+                        inside = inside and lo[a] - 1 <= c0[a] <= hi[a] + 1
+                    for cell in range(27 if inside else 0):  # a loop, not unrolled: 27 copies of the scan overflow the code cache
+                        c = c0 + ti.Vector([cell // 9 - 1, (cell // 3) % 3 - 1, cell % 3 - 1])
+                        b = _hash(c, level, sc.table_size)
                         for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):
-                            i_e = sc.bucket_items[k]
-                            # within reach until the next build: the segment's own bound, the node's
-                            # half thickness and the margin (both move at most margin / 2 until then)
-                            reach = sc.seg_bound[i_e] + h_n + margin
-                            if (sc.seg_centre[i_e] - x).norm_sqr() < reach * reach:  # the rule only for those near
-                                if may_touch(me, sc.seg_identity[i_e]):
-                                    if count < sc.capacity:
-                                        sc.candidates[i_n, count] = i_e
-                                        count += 1
-                                    else:
-                                        sc.overflow[None] = 1
+                            # only this cell's segments (a bucket may hold other cells' too, and a
+                            # bucket met twice gives none twice)
+                            key = sc.item_key[k]
+                            if key[0] == c[0] and key[1] == c[1] and key[2] == c[2] and key[3] == level:
+                                # within reach until the next build: the segment's own bound, the
+                                # node's half thickness and the margin (both move at most margin / 2)
+                                sphere = sc.item_sphere[k]
+                                reach = sphere[3] + h_n + margin
+                                if (ti.Vector([sphere[0], sphere[1], sphere[2]]) - x).norm_sqr() < reach * reach:
+                                    i_e = sc.bucket_items[k]  # the rule only for those near
+                                    if may_touch(me, sc.seg_identity[i_e]):
+                                        if count < sc.capacity:
+                                            sc.candidates[i_n, count] = i_e
+                                            count += 1
+                                        else:
+                                            sc.overflow[None] = 1
+            if ti.static(ordered):
+                for k in range(1, count):  # insertion sort: a few tens of candidates
+                    item = sc.candidates[i_n, k]
+                    j = k - 1
+                    while j >= 0 and sc.candidates[i_n, j] > item:
+                        sc.candidates[i_n, j + 1] = sc.candidates[i_n, j]
+                        j -= 1
+                    sc.candidates[i_n, j + 1] = item
             sc.candidate_count[i_n] = count
     if _due(sc, guarded):
         sc.travel[None] = 0.0
