@@ -11,7 +11,8 @@
 # (taichi's wheel is about 54 MiB; keep .whl out of git.) Then, on the GPU machine:
 #   bash benchmarks/gpu_check.sh OUTDIR
 # It writes into OUTDIR: the verification table on cuda, the default scene on cpu and cuda with
-# the residual velocities compared (within 0.5 %), and bench_meso.py / bench_membrane.py on cuda
+# the residual velocities compared (within 0.5 %), two deterministic-mode runs on cuda compared bit
+# for bit (benchmarks/deterministic_check.py), and bench_meso.py / bench_membrane.py on cuda
 # at about 1 M and 4 M elements (JSON). Each step is timed; a failing step does not stop the rest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -52,6 +53,8 @@ print(f"default scene residual: cpu {vc:.3f} m/s, cuda {vg:.3f} m/s, difference 
       f"({'within' if rel <= 0.005 else 'OUTSIDE'} 0.5 %); loop cpu {cpu['wall_time_s']:.2f} s, cuda {cuda['wall_time_s']:.2f} s")
 sys.exit(0 if rel <= 0.005 else 1)
 EOF
+# two deterministic runs on cuda must be bit-identical (thread order varies far more than on a CPU)
+step deterministic_cuda python3 benchmarks/deterministic_check.py --arch cuda --steps 500 --default
 # meso patch at reference fidelity (6 across, 7 per pitch): 61 k elements at 20 mm, so 80 mm ~ 1 M
 # and 160 mm ~ 4 M elements
 for size in 80 160; do
