@@ -27,7 +27,11 @@ class MembraneProps:
 
     density: kg/m^3; thickness: m; E11, E22, G12: Pa; nu12: -; strength: Pa or None (no failure);
     label: where the values came from; toe_strain: crimp toe strain, - (0 = linear from zero
-    strain); compression_ratio: stiffness fraction in compression along the yarns, -.
+    strain); compression_ratio: stiffness fraction in compression along the yarns, -;
+    failure: the failure criterion that reads the strength (failure.FAILURE_CRITERIA);
+    fibre_axes: how many of the two axes are fibres the fibre criteria read: 2 for a membrane
+    (warp and weft yarns), 1 for a yarn (axis 1 along it; axis 2 across its width, where a
+    flattening yarn strains without its filaments breaking).
     The parameter record of the material law ``fabric_membrane`` (materials/fabric_membrane.py).
     """
 
@@ -43,6 +47,22 @@ class MembraneProps:
     label: str
     toe_strain: float = 0.0
     compression_ratio: float = 1.0
+    failure: str = "max_principal"
+    fibre_axes: int = 2
+
+    @property
+    def failure_strain(self) -> Optional[float]:
+        """Along-yarn strain at which a yarn pulled on its own reaches the strength, -: the limit
+        of the ``fibre_strain`` criterion, so one strength (and one strength_scale) serves every
+        criterion. Inverts the along-yarn response h (crimp toe included) at sig / E11 = strength /
+        E11, exact for nu12 = 0 (the yarns'); None without a strength."""
+        if self.strength is None:
+            return None
+        h = self.strength / self.E11
+        toe = self.toe_strain
+        if toe <= 0.0:
+            return h
+        return math.sqrt(2.0 * toe * h) if h < 0.5 * toe else h + 0.5 * toe
 
     @property
     def areal_density(self) -> float:
@@ -124,7 +144,7 @@ def yarn_material(fabric: Fabric) -> MembraneProps:
     return MembraneProps(
         density=y.density_kg_m3, thickness=fabric.yarn_thickness_mm * 1e-3, E11=y.E_a_GPa * 1e9,
         E22=y.E_b_GPa * 1e9, G12=y.G_GPa * 1e9, nu12=0.0,
-        strength=None if y.strength_GPa is None else y.strength_GPa * 1e9, label="yarn")
+        strength=None if y.strength_GPa is None else y.strength_GPa * 1e9, label="yarn", fibre_axes=1)
 
 
 def weave_spec(fabric: Fabric, elements_across: int = 6, elements_per_span: int = 7,

@@ -33,13 +33,16 @@ def target_materials(tgt) -> list[MembraneProps]:
 
 
 def target_yarn(tgt) -> MembraneProps:
-    """The yarn material with target.meso.strength_scale applied (the yarn-level models'
-    calibration knob, tied to the mesh it was calibrated on)."""
+    """The yarn material with target.meso.strength_scale (the yarn-level models' calibration knob,
+    tied to the mesh it was calibrated on) and target.meso.failure (the criterion) applied."""
     material = yarn_material(tgt.fabric)
     scale = tgt.meso.strength_scale
     if material.strength is not None and scale != 1.0:
         material = dataclasses.replace(material, strength=material.strength * scale,
                                        label=f"{material.label} x{scale:g} strength")
+    if tgt.meso.failure != material.failure:
+        material = dataclasses.replace(material, failure=tgt.meso.failure,
+                                       label=f"{material.label}, {tgt.meso.failure} failure")
     return material
 
 

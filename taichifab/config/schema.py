@@ -113,6 +113,12 @@ class MesoFidelity(Strict):
         description="multiplies the yarn strength in the erosion criterion: the yarn-level models' "
                     "calibration knob; element erosion is mesh-sensitive, so a value holds for the "
                     "elements_across x elements_per_span it was calibrated at, -")
+    failure: Literal["max_principal", "fibre_stress", "fibre_strain"] = Field(
+        default="max_principal",
+        description="what erodes a yarn element at the (scaled) yarn strength: the maximum principal "
+                    "stress (the source's LS-DYNA criterion; in-plane shear alone can reach it), the "
+                    "along-yarn stress only, or the along-yarn strain at which a yarn pulled alone "
+                    "reaches the strength (docs/failure.md)")
     contact_min_thickness_fraction: float = Field(
         default=0.3, ge=0.05, le=1.0,
         description="smallest contact thickness at the yarn edges, as a fraction of the yarn thickness, -")

@@ -9,8 +9,9 @@ One-point: the centre only, with Flanagan-Belytschko stiffness hourglass control
 amplitude q_h = sum_a gamma_a u_a on an elastic spring (energy 1/2 k |q_h|^2, counted as
 hourglass energy). Fully integrated: four Gauss points, no hourglass modes, no control.
 Stable step: L = A / (longest edge), dt = L / c (LS-DYNA shell estimate), reduced by the safety
-factor in the integrator. An element whose maximum principal stress reaches the strength at any
-point is flagged here and contributes no force from this step on.
+factor in the integrator. An element whose failure measure (failure.py; by default the maximum
+principal stress) reaches its limit at any point is flagged here and contributes no force from
+this step on.
 """
 
 from collections import Counter
@@ -20,7 +21,7 @@ import numpy as np
 from .. import backend
 from ..backend import ti
 from ..fixed_point import add_part
-from ..failure import max_principal_stress_2d
+from ..failure import failure_limit, failure_measure
 from ..materials.table import MaterialTable
 from .assembly import gather_forces
 from .quad_reference import QuadPlan, node_element_incidence
@@ -28,15 +29,16 @@ from .quad_reference import QuadPlan, node_element_incidence
 
 @ti.func
 def fibre_point(mats: ti.template(), i_m, p, q):
-    """At one point: dW/dp, dW/dq (Pa), the energy density W (J/m^3), max principal stress (Pa);
-    the stresses from the law of the material table ``mats`` (chosen at compile time)."""
+    """At one point: dW/dp, dW/dq (Pa), the energy density W (J/m^3), and the failure measure of
+    the material's criterion (failure.failure_measure: Pa, or - for a strain criterion); the
+    stresses from the law of the material table ``mats`` (chosen at compile time)."""
     la = p.norm()
     lb = q.norm()
     gam = p.dot(q) / (la * lb)
     sig_a, sig_b, tau, w = mats.point_stress(mats, i_m, la - 1.0, lb - 1.0, gam)
     pa = sig_a * p / la + tau * (q / (la * lb) - gam * p / (la * la))
     pb = sig_b * q / lb + tau * (p / (la * lb) - gam * q / (lb * lb))
-    return pa, pb, w, max_principal_stress_2d(sig_a, sig_b, tau)
+    return pa, pb, w, failure_measure(mats.failure_kind[i_m], mats.fibre_axes[i_m], sig_a, sig_b, tau, la - 1.0, lb - 1.0)
 
 
 @ti.func
@@ -58,13 +60,13 @@ def report_stable_step(model, state, quads: ti.template(), conn, u0, u1, u2, u3,
 
 
 @ti.func
-def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3, strain_energy, hg_energy, worst_stress, i_m,
+def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3, strain_energy, hg_energy, worst, i_m,
                    erosion: ti.template(), scatter: ti.template(), want_energy):
     """Failure flag, energy accounts and force output shared by both formulations."""
     failing = 0
     if ti.static(erosion):
-        strength = quads.materials.strength[i_m]
-        if strength > 0.0 and worst_stress >= strength:
+        limit = failure_limit(quads.materials, i_m)
+        if limit > 0.0 and worst >= limit:
             failing = 1
             state.quad_failing[i_e] = ti.i8(1)
             # Energy leaving with the element: its energy at t^{n-1/2}, the last instant its

@@ -18,11 +18,12 @@ carries T = E A eps as in Smith's theory. Two options describe a dry weave:
   - compression ratio r in [0, 1]: h = r eps for eps < 0 (r = 0: yarns buckle, no compression).
 
 Parameter record: :class:`taichifab.homogenise.MembraneProps` (kg/m^3, m, Pa), built on the numpy
-side (homogenisation, the scene's materials). Failure (the strength) is read by the element's
-failure criterion (failure.py); the wave speed by the element's stable step.
+side (homogenisation, the scene's materials). Failure (the strength, the criterion, its strain
+limit) is read by the element's failure test (failure.py); the wave speed by its stable step.
 """
 
 from ..backend import ti
+from ..failure import FAILURE_IDS
 
 LAW_ID = "fabric_membrane"
 
@@ -34,6 +35,9 @@ PARAMETERS = {
     "toe_strain": lambda p: p.toe_strain,        # -, crimp toe (0: linear from zero strain)
     "compression_ratio": lambda p: p.compression_ratio,  # -, stiffness fraction in compression
     "strength": lambda p: p.strength or 0.0,     # Pa, failure stress (0: no failure)
+    "failure_kind": lambda p: FAILURE_IDS[p.failure],  # -, which criterion reads it (failure.py)
+    "failure_strain": lambda p: p.failure_strain or 0.0,  # -, the fibre_strain criterion's limit
+    "fibre_axes": lambda p: p.fibre_axes,        # -, 1: only axis 1 is a fibre (a yarn), 2: both
     "wave_speed": lambda p: p.wave_speed,        # m/s, fastest plane-stress wave (stable step)
 }
 """The record's values the kernels read: table field name -> value of a MembraneProps."""
