@@ -149,6 +149,33 @@ def test_the_progress_display_counts_runs_and_shows_each_cells_bracket(tmp_path)
     assert f"{result.runs} / {result.runs} runs" in progress.header()  # every cell done: planned is exact
 
 
+class UndecidedFirstExecutor(FakeExecutor):
+    """Every run at the scene's own end time ends undecided (in_contact_at_end, not perforated);
+    the run with its end time doubled answers from the law: what a short quick scene does."""
+
+    @staticmethod
+    def _summary(r, folder) -> dict:
+        summary = FakeExecutor._summary(r, folder)
+        if not any(o.startswith("solver.end_time_us=") for o in r.overrides):
+            summary.update(outcome="in_contact_at_end", perforated=False, residual_velocity_m_s=r.velocity_m_s - 1.0)
+        return summary
+
+
+def test_an_extended_run_supersedes_its_undecided_run_in_the_progress_and_the_counts(tmp_path):
+    from rich.console import Console
+
+    spec, cells = study(tmp_path, {"kind": "limit", "tol_m_s": 10, "residual_points": 0}, plies=(1,))
+    buf = io.StringIO()
+    executor = UndecidedFirstExecutor(tmp_path / "out")
+    result = run_study(spec, cells, executor, tmp_path / "out", progress=StudyProgress(Console(file=buf, width=160)))
+    row = read_csv(tmp_path / "out" / "limits.csv")[0]
+    v0, v100 = float(row["v0_m_s"]), float(row["v100_m_s"])
+    assert v0 < true_v_bl(executor.executed[0]) < v100  # the search read the extended runs
+    # the progress line tells the same bracket (it told the undecided first runs' before)
+    assert f"done: V0 {v0:.1f}, V100 {v100:.1f} m/s" in buf.getvalue(), buf.getvalue()
+    assert result.executed == len(executor.executed) == 2 * result.runs  # every velocity ran twice
+
+
 def write_study(tmp_path, text):
     path = tmp_path / "s.yaml"
     path.write_text(text)

@@ -196,11 +196,13 @@ class TrackingExecutor:
             yield request, summary
 
     def _record(self, request: RunRequest, summary: dict, from_store: bool) -> None:
+        """A velocity met again is the longer run of one that ended undecided
+        (ballistic_limit.UNDECIDED_EXTENSIONS): it supersedes the earlier one, here and in the
+        progress display, and is counted as executed when it ran, not as another run."""
         runs = self._seen.setdefault(self.cell, {})
-        if request.velocity_m_s in runs:
-            return
+        if request.velocity_m_s not in runs:
+            self.runs += 1
         runs[request.velocity_m_s] = summary
-        self.runs += 1
         self.executed += not from_store
         self.progress.run_done(self.cell, RunOutcome.from_summary(summary), from_store)
 

@@ -90,7 +90,8 @@ class StudyProgress(QuietProgress):
 
     def run_done(self, n: int, outcome, from_store: bool) -> None:
         now = time.perf_counter()
-        self.outcomes[n].append(outcome)
+        # a longer run of an undecided velocity replaces that velocity's outcome
+        self.outcomes[n] = [o for o in self.outcomes[n] if o.velocity_m_s != outcome.velocity_m_s] + [outcome]
         if from_store:
             self.stored += 1
         else:
