@@ -15,8 +15,9 @@ gathers, level by level, the segments of the 27 cells around it whose centroid i
 into a fixed-capacity candidate list (overflow is flagged and stops the run with the knob to
 raise). One grid sized for the largest segment made every yarn node scan 2.8x (rabb_2ply) to
 4.6x (plies_10) the bucket entries (benchmarks/bench_broad_phase.py); the candidates are the same
-set either way (tests/test_broad_phase.py, against brute force). The lists are rebuilt when any node has moved more than
-half the search margin since the last build, so no contact can be missed between builds.
+set either way (tests/test_broad_phase.py, against brute force). The lists are rebuilt when any
+node has moved more than half the search margin since the last build, so no contact can be
+missed between builds.
 
 Narrow phase: closest point of the node on the segment (two triangles), overlap
 delta = h_node + h_segment(p) - |x - p| with the contact half thicknesses; force k delta along
@@ -117,7 +118,9 @@ class SurfaceContact:
     cell), and in the same order what a node's scan reads, so that it reads memory in sequence:
     item_key (S, 4) the (cell, level) a segment was hashed into (a bucket holds other cells'
     segments too: a node takes only those of the cell it visits, so none twice), item_sphere
-    (S, 4) (centroid at the build, m; seg_bound, m);
+    (S, 4) (centroid at the build, m; seg_bound, m); level_lo/level_hi (MAX_SIZE_LEVELS, 3) the
+    box of each level's occupied cells at the build (a node two cells or more outside skips the
+    level);
     candidates (N, capacity) segment ids, candidate_count (N,);
     disp_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
     motion since the build, m; overflow (scalar) 1 when a candidate list was full;
@@ -433,7 +436,9 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
                     inside = True
                     for a in ti.static(range(3)):
                         inside = inside and lo[a] - 1 <= c0[a] <= hi[a] + 1
-                    for cell in range(27 if inside else 0):  # a loop, not unrolled: 27 copies of the scan overflow the code cache
+                    # a loop, not unrolled: one grid unrolled 27 times (a bucket dedup, a 10 % larger cell)
+                    # gathered rabb_2ply in 733 ms, this loop in 372 ms (benchmarks/bench_broad_phase.py)
+                    for cell in range(27 if inside else 0):
                         c = c0 + ti.Vector([cell // 9 - 1, (cell // 3) % 3 - 1, cell % 3 - 1])
                         b = _hash(c, level, sc.table_size)
                         for k in range(sc.bucket_start[b], sc.bucket_start[b + 1]):

@@ -38,7 +38,8 @@ def fibre_point(mats: ti.template(), i_m, p, q):
     sig_a, sig_b, tau, w = mats.point_stress(mats, i_m, la - 1.0, lb - 1.0, gam)
     pa = sig_a * p / la + tau * (q / (la * lb) - gam * p / (la * la))
     pb = sig_b * q / lb + tau * (p / (la * lb) - gam * q / (lb * lb))
-    return pa, pb, w, failure_measure(mats.failure_kind[i_m], mats.fibre_axes[i_m], sig_a, sig_b, tau, la - 1.0, lb - 1.0)
+    measure = failure_measure(mats.failure_kind[i_m], mats.fibre_axes[i_m], sig_a, sig_b, tau, la - 1.0, lb - 1.0)
+    return pa, pb, w, measure
 
 
 @ti.func
