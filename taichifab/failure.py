@@ -16,15 +16,19 @@ point (docs/failure.md has the criteria, their sources and what each gave):
   (MembraneProps.failure_strain), so the same strength_scale calibrates it. The strain across a
   yarn is not read: a yarn flattening under the projectile strains there by more than 4 % at
   little stress (E_b = 1.34 GPa), and reading it eroded 20 times the elements (docs/failure.md).
+- ``fibre_stress_gauge``: the regularised one. Each element reads its along-yarn stress, as
+  ``fibre_stress``; a yarn breaks where that stress averaged over its cross-section and over a
+  gauge length along it reaches the strength (elements/yarn_gauge.py decides, after the step's
+  forces). A membrane element, with no yarn to average along, reads it as ``fibre_stress``.
 """
 
 from .backend import ti
 
-FAILURE_CRITERIA = ("max_principal", "fibre_stress", "fibre_strain")
+FAILURE_CRITERIA = ("max_principal", "fibre_stress", "fibre_strain", "fibre_stress_gauge")
 """The criteria a material can name (MembraneProps.failure, target.meso.failure)."""
 
 FAILURE_IDS = {name: i for i, name in enumerate(FAILURE_CRITERIA)}
-MAX_PRINCIPAL, FIBRE_STRESS, FIBRE_STRAIN = (FAILURE_IDS[n] for n in FAILURE_CRITERIA)
+MAX_PRINCIPAL, FIBRE_STRESS, FIBRE_STRAIN, FIBRE_STRESS_GAUGE = (FAILURE_IDS[n] for n in FAILURE_CRITERIA)
 
 
 @ti.func
@@ -39,9 +43,10 @@ def max_principal_stress_2d(sig_a, sig_b, tau):
 def failure_measure(kind, fibre_axes, sig_a, sig_b, tau, eps_a, eps_b):
     """The measure the criterion ``kind`` (a FAILURE_IDS value, read from the material table as a
     real) compares with its limit: a stress, Pa (max_principal, fibre_stress), or a strain, -
-    (fibre_strain); fibre_axes 1 (a yarn: axis a only) or 2 (a membrane: both axes)."""
+    (fibre_strain); fibre_axes 1 (a yarn: axis a only) or 2 (a membrane: both axes).
+    fibre_stress_gauge reads what fibre_stress reads (its averaging is elements/yarn_gauge.py)."""
     measure = max_principal_stress_2d(sig_a, sig_b, tau)
-    if kind == FIBRE_STRESS:
+    if kind == FIBRE_STRESS or kind == FIBRE_STRESS_GAUGE:
         measure = sig_a if fibre_axes == 1 else ti.max(sig_a, sig_b)
     elif kind == FIBRE_STRAIN:
         measure = eps_a if fibre_axes == 1 else ti.max(eps_a, eps_b)

@@ -31,7 +31,8 @@ class MembraneProps:
     failure: the failure criterion that reads the strength (failure.FAILURE_CRITERIA);
     fibre_axes: how many of the two axes are fibres the fibre criteria read: 2 for a membrane
     (warp and weft yarns), 1 for a yarn (axis 1 along it; axis 2 across its width, where a
-    flattening yarn strains without its filaments breaking).
+    flattening yarn strains without its filaments breaking); gauge_length: the length along a
+    yarn over which ``fibre_stress_gauge`` averages, m (0: the cross-section alone).
     The parameter record of the material law ``fabric_membrane`` (materials/fabric_membrane.py).
     """
 
@@ -49,6 +50,7 @@ class MembraneProps:
     compression_ratio: float = 1.0
     failure: str = "max_principal"
     fibre_axes: int = 2
+    gauge_length: float = 0.0
 
     @property
     def failure_strain(self) -> Optional[float]:

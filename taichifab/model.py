@@ -140,9 +140,12 @@ class Model:
         if plan is None:
             return None
         from .elements.membrane import QuadMembranes
+        from .elements.yarn_gauge import gauge_plan
 
+        gauge = (gauge_plan(self.mesh, self.materials, plan.material, plan.ref.area * plan.thickness)
+                 if features.has_erosion else None)
         self.quads = QuadMembranes(plan, self.materials, features.quad_formulation, features.scatter,
-                                   self.fabric_node_count)
+                                   self.fabric_node_count, gauge=gauge)
         return self.quads
 
     def _hinge_block(self, plan, quad_material: np.ndarray, bending_scale: float):

@@ -117,6 +117,7 @@ def test_shear_alone_erodes_under_max_principal_only(yarn):
     assert fails["max_principal"] == [False, True, True]
     assert fails["fibre_stress"] == [False, False, False]
     assert fails["fibre_strain"] == [False, False, False]
+    assert fails["fibre_stress_gauge"] == [False, False, False]  # what each of its elements reads
 
 
 def test_fibre_strain_limit_is_the_strain_at_the_strength(yarn):

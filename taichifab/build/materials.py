@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from ..homogenise import MembraneProps, resolve_membrane, yarn_material
+from ..homogenise import MembraneProps, resolve_membrane, yarn_material, yarn_span
 
 YARN, MEMBRANE = 0, 1
 """Material indices of a multi-scale ply: its yarn elements, its membrane corners."""
@@ -34,7 +34,8 @@ def target_materials(tgt) -> list[MembraneProps]:
 
 def target_yarn(tgt) -> MembraneProps:
     """The yarn material with target.meso.strength_scale (the yarn-level models' calibration knob,
-    tied to the mesh it was calibrated on) and target.meso.failure (the criterion) applied."""
+    tied to the mesh it was calibrated on), target.meso.failure (the criterion) and, for
+    fibre_stress_gauge, its gauge length (target.meso.failure_gauge_mm; default one pitch) applied."""
     material = yarn_material(tgt.fabric)
     scale = tgt.meso.strength_scale
     if material.strength is not None and scale != 1.0:
@@ -43,6 +44,11 @@ def target_yarn(tgt) -> MembraneProps:
     if tgt.meso.failure != material.failure:
         material = dataclasses.replace(material, failure=tgt.meso.failure,
                                        label=f"{material.label}, {tgt.meso.failure} failure")
+    if tgt.meso.failure == "fibre_stress_gauge":
+        gauge_mm = tgt.meso.failure_gauge_mm
+        gauge = yarn_span(tgt.fabric) if gauge_mm is None else gauge_mm * 1e-3
+        material = dataclasses.replace(material, gauge_length=gauge,
+                                       label=f"{material.label} over {gauge * 1e3:.3g} mm")
     return material
 
 

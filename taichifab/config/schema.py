@@ -113,15 +113,28 @@ class MesoFidelity(Strict):
         description="multiplies the yarn strength in the erosion criterion: the yarn-level models' "
                     "calibration knob; element erosion is mesh-sensitive, so a value holds for the "
                     "elements_across x elements_per_span it was calibrated at, -")
-    failure: Literal["max_principal", "fibre_stress", "fibre_strain"] = Field(
+    failure: Literal["max_principal", "fibre_stress", "fibre_strain", "fibre_stress_gauge"] = Field(
         default="max_principal",
         description="what erodes a yarn element at the (scaled) yarn strength: the maximum principal "
                     "stress (the source's LS-DYNA criterion; in-plane shear alone can reach it), the "
-                    "along-yarn stress only, or the along-yarn strain at which a yarn pulled alone "
-                    "reaches the strength (docs/failure.md)")
+                    "along-yarn stress only, the along-yarn strain at which a yarn pulled alone "
+                    "reaches the strength, or the along-yarn stress averaged over the yarn's section "
+                    "and over failure_gauge_mm along it, which breaks the whole section "
+                    "(docs/failure.md)")
+    failure_gauge_mm: Optional[float] = Field(
+        default=None, ge=0, le=100,
+        description="the length along a yarn over which 'fibre_stress_gauge' averages, mm; null = "
+                    "one yarn pitch (the crimp span); 0 = the cross-section alone")
     contact_min_thickness_fraction: float = Field(
         default=0.3, ge=0.05, le=1.0,
         description="smallest contact thickness at the yarn edges, as a fraction of the yarn thickness, -")
+
+    @model_validator(mode="after")
+    def _gauge_only_for_the_gauge_criterion(self):
+        if self.failure_gauge_mm is not None and self.failure != "fibre_stress_gauge":
+            raise ValueError(f"failure_gauge_mm is read only by failure 'fibre_stress_gauge' (failure is "
+                             f"'{self.failure}'); set both, or neither")
+        return self
 
 
 class MultiscaleLayout(Strict):

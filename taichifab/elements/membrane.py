@@ -25,6 +25,7 @@ from ..failure import failure_limit, failure_measure
 from ..materials.table import MaterialTable
 from .assembly import gather_forces
 from .quad_reference import QuadPlan, node_element_incidence
+from .yarn_gauge import GaugePlan, YarnGauge
 
 
 @ti.func
@@ -61,13 +62,21 @@ def report_stable_step(model, state, quads: ti.template(), conn, u0, u1, u2, u3,
 
 
 @ti.func
-def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3, strain_energy, hg_energy, worst, i_m,
-                   erosion: ti.template(), scatter: ti.template(), want_energy):
-    """Failure flag, energy accounts and force output shared by both formulations."""
+def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3, strain_energy, hg_energy, worst,
+                   mean, i_m, erosion: ti.template(), scatter: ti.template(), want_energy):
+    """Failure flag, energy accounts and force output shared by both formulations. worst, mean:
+    the largest and the mean failure measure over the element's points. An element on a yarn
+    station of the fibre_stress_gauge criterion (quads.gauge) stores its mean and fails when its
+    station broke at the last step; any other element fails when worst reaches its limit."""
     failing = 0
     if ti.static(erosion):
         limit = failure_limit(quads.materials, i_m)
-        if limit > 0.0 and worst >= limit:
+        reached = worst >= limit
+        if ti.static(quads.has_gauge):
+            if quads.gauge.quad_station[i_e] >= 0:
+                quads.gauge.quad_measure[i_e] = mean
+                reached = quads.gauge.quad_pending[i_e] != 0
+        if limit > 0.0 and reached:
             failing = 1
             state.quad_failing[i_e] = ti.i8(1)
             # Energy leaving with the element: its energy at t^{n-1/2}, the last instant its
@@ -123,7 +132,7 @@ def membrane_forces(model: ti.template(), state: ti.template(), quads: ti.templa
             f2 = -vol * (pa * b[2, 0] + pb * b[2, 1]) - k_hg * g[2] * qh
             f3 = -vol * (pa * b[3, 0] + pb * b[3, 1]) - k_hg * g[3] * qh
             finish_element(model, state, quads, i_e, conn, f0, f1, f2, f3, ti.f64(vol * w),
-                           ti.f64(0.5 * k_hg * qh.norm_sqr()), s1, i_m, erosion, scatter, want_energy)
+                           ti.f64(0.5 * k_hg * qh.norm_sqr()), s1, s1, i_m, erosion, scatter, want_energy)
 
 
 @ti.kernel
@@ -149,6 +158,7 @@ def membrane_forces_full(model: ti.template(), state: ti.template(), quads: ti.t
             f3 = ti.Vector([0.0, 0.0, 0.0])
             strain_energy = ti.f64(0.0)
             worst = -1e30
+            weighted = 0.0  # the measure integrated over the element, for the gauge criterion's mean
             for gp in ti.static(range(4)):
                 b = quads.dndx_gauss[i_e, gp]
                 p = e1 + u0 * b[0, 0] + u1 * b[1, 0] + u2 * b[2, 0] + u3 * b[3, 0]
@@ -161,9 +171,10 @@ def membrane_forces_full(model: ti.template(), state: ti.template(), quads: ti.t
                 f3 += -vol * (pa * b[3, 0] + pb * b[3, 1])
                 strain_energy += ti.f64(vol * w)
                 worst = ti.max(worst, s1)
+                weighted += quads.weight_gauss[i_e, gp] * s1
             report_stable_step(model, state, quads, conn, u0, u1, u2, u3, i_m)
-            finish_element(model, state, quads, i_e, conn, f0, f1, f2, f3, strain_energy, ti.f64(0.0), worst, i_m,
-                           erosion, scatter, want_energy)
+            finish_element(model, state, quads, i_e, conn, f0, f1, f2, f3, strain_energy, ti.f64(0.0), worst,
+                           weighted / quads.area[i_e], i_m, erosion, scatter, want_energy)
 
 
 @ti.data_oriented
@@ -180,12 +191,16 @@ class QuadMembranes:
     gamma); today 'fabric_membrane'). formulation: 'one_point' | 'full'.
     Host copies: plan (the QuadPlan). Per-step quad data (alive, failure flags, corner forces)
     live in state.State, which erosion, contact and the results read too.
+    gauge: the yarn stations of the fibre_stress_gauge criterion (yarn_gauge.YarnGauge), or None.
     """
 
     kind = "membrane_quad"
 
-    def __init__(self, plan: QuadPlan, materials: list, formulation: str, scatter: bool, node_count: int):
+    def __init__(self, plan: QuadPlan, materials: list, formulation: str, scatter: bool, node_count: int,
+                 gauge: "GaugePlan | None" = None):
         real, aos = backend.real, ti.Layout.AOS
+        self.gauge = YarnGauge(gauge) if gauge is not None else None
+        self.has_gauge = gauge is not None  # read with ti.static in the kernels
         e = len(plan.conn)
         self.plan = plan
         self.count = e
@@ -233,6 +248,8 @@ class QuadMembranes:
         if features.has_erosion:
             erode_elements(model, state, self)
             launches["erode_elements"] += 1
+            if self.gauge is not None:
+                self.gauge.flag(state, self, launches)
         if not features.scatter:
             gather_forces(model, state, self)
             launches["gather_forces"] += 1

@@ -1,0 +1,229 @@
+"""The regularised yarn failure ``fibre_stress_gauge``: a yarn breaks where the along-yarn stress,
+averaged over its cross-section and along it over a gauge length, reaches the strength.
+
+Element erosion at one integration point makes a yarn-level ballistic answer depend on the mesh:
+a finer mesh resolves a higher peak under the projectile, in fewer elements, and breaks the yarn
+sooner (docs/failure.md). This criterion reads the yarn as a yarn, on lengths that do not change
+with the mesh:
+
+- **Section.** At each station (the elements at one position along a yarn, across its whole
+  width) the section stress s_k = sum(sig_a V) / sum(V) over the station's elements: the yarn's
+  force over its area, the quantity a yarn tensile test measures.
+- **Gauge.** The non-local stress of station k is the mean of s_j over the stations of the same
+  yarn within half a gauge length either side, each weighted by its volume inside the window
+  [c_k - L/2, c_k + L/2] (c_j: the station's centre along the yarn, reference length). With the
+  default L = one yarn pitch and an odd number of elements per pitch the window holds exactly one
+  pitch of whole stations at every mesh.
+- **Break.** A station breaks when its non-local stress reaches the strength and is the largest
+  in its window (ties go to the lower station id), and when no station in its window has broken:
+  within a gauge length of a break the yarn carries no load, so the unloading wave, not the
+  criterion, decides what follows. Its elements erode together at the next step (they are
+  flagged after this step's forces and read by the element kernel as its failure flag, so the
+  energy bookkeeping is the local criteria's; the lag is one time step).
+
+Station tables are built once from the mesh's yarn indices (FabricMesh.quad_yarn, quad_station,
+within a ply); elements that are not yarn elements, or whose material uses another criterion,
+have no station and fail by their own criterion. All sums run in a fixed order, so the
+deterministic mode stays bit-reproducible.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import backend
+from ..backend import ti
+
+
+@dataclass
+class GaugePlan:
+    """Station tables of the yarn elements that use ``fibre_stress_gauge`` (numpy only; S stations).
+
+    quad_station (E,) station id of each quad, -1 for none; station_start (S+1,), station_quads
+    (sum,) the quads of each station, CSR; station_centre (S,) position along the yarn, m;
+    station_length (S,) extent along the yarn, m; station_volume (S,) m^3; window_lo,
+    window_hi (S,) the first and last station of the same yarn whose extent meets the window;
+    station_material (S,) material row (its strength is the limit); gauge_length m.
+    """
+
+    quad_station: np.ndarray
+    station_start: np.ndarray
+    station_quads: np.ndarray
+    station_centre: np.ndarray
+    station_length: np.ndarray
+    station_volume: np.ndarray
+    window_lo: np.ndarray
+    window_hi: np.ndarray
+    station_material: np.ndarray
+    gauge_length: float
+
+    @property
+    def station_count(self) -> int:
+        return len(self.station_centre)
+
+
+def gauge_plan(mesh, materials: list, quad_material: np.ndarray, volume: np.ndarray) -> "GaugePlan | None":
+    """The station tables of ``mesh`` (a FabricMesh with yarn indices) for the quads whose
+    material (MembraneProps) uses ``fibre_stress_gauge``; None when none does. volume (E,) m^3.
+    One gauge length serves the whole model (every gauge material must name the same one)."""
+    uses = np.array([materials[m].failure == "fibre_stress_gauge" and materials[m].strength is not None
+                     for m in quad_material], dtype=bool)
+    if not uses.any():
+        return None
+    if mesh.quad_yarn is None or mesh.quad_station is None:
+        raise ValueError("target.meso.failure: 'fibre_stress_gauge' reads a yarn's stations; this model has "
+                         "no yarn elements (use it with target.model 'meso' or 'multiscale')")
+    uses &= mesh.quad_yarn >= 0
+    lengths = {materials[m].gauge_length for m in np.unique(quad_material[uses])}
+    if len(lengths) != 1:
+        raise ValueError(f"fibre_stress_gauge materials name different gauge lengths {sorted(lengths)}; use one")
+    gauge_length = float(lengths.pop())
+    quads = np.flatnonzero(uses)
+    x = mesh.node_position[mesh.quad_conn[quads]]  # (Q, 4, 3)
+    axis = np.asarray(mesh.quad_axis[quads], dtype=np.float64)
+    along = np.einsum("qcx,qx->qc", x[:, :, :2], axis)  # corner coordinates along the yarn
+    centre, extent = along.mean(axis=1), along.max(axis=1) - along.min(axis=1)
+    key = np.stack([mesh.quad_ply[quads], mesh.quad_yarn[quads], mesh.quad_station[quads]], axis=1).astype(np.int64)
+    order = np.lexsort((quads, key[:, 2], key[:, 1], key[:, 0]))  # by ply, yarn, station, then quad id
+    quads, key, centre, extent = quads[order], key[order], centre[order], extent[order]
+    new_station = np.ones(len(quads), dtype=bool)
+    new_station[1:] = np.any(key[1:] != key[:-1], axis=1)
+    station_of = np.cumsum(new_station) - 1
+    s = int(station_of[-1]) + 1
+    start = np.concatenate([np.flatnonzero(new_station), [len(quads)]]).astype(np.int32)
+    count = np.diff(start)
+    station_centre = np.bincount(station_of, centre, minlength=s) / count
+    station_length = np.bincount(station_of, extent, minlength=s) / count
+    station_volume = np.bincount(station_of, volume[quads], minlength=s)
+    yarn_key = key[start[:-1], :2]
+    lo, hi = np.arange(s), np.arange(s)
+    first = np.ones(s, dtype=bool)
+    first[1:] = np.any(yarn_key[1:] != yarn_key[:-1], axis=1)
+    yarn_of = np.cumsum(first) - 1
+    for y in range(int(yarn_of[-1]) + 1):
+        ids = np.flatnonzero(yarn_of == y)
+        if np.any(np.diff(station_centre[ids]) <= 0.0):
+            raise ValueError("a yarn's stations are not in order along it (FabricMesh.quad_station)")
+        c, h = station_centre[ids], station_length[ids]
+        # station j meets the window of k when [c_j - h_j/2, c_j + h_j/2] overlaps [c_k - L/2, c_k + L/2]
+        # by more than a rounding error; the station itself always does
+        lo_edge = np.searchsorted(c + 0.5 * h, c - 0.5 * gauge_length + 1e-9 * h, side="right")
+        hi_edge = np.searchsorted(c - 0.5 * h, c + 0.5 * gauge_length - 1e-9 * h, side="left") - 1
+        lo[ids] = ids[0] + np.minimum(lo_edge, np.arange(len(ids)))
+        hi[ids] = ids[0] + np.maximum(hi_edge, np.arange(len(ids)))
+    quad_station = np.full(mesh.quad_count, -1, dtype=np.int32)
+    quad_station[quads] = station_of
+    return GaugePlan(quad_station=quad_station, station_start=start, station_quads=quads.astype(np.int32),
+                     station_centre=station_centre, station_length=station_length, station_volume=station_volume,
+                     window_lo=lo.astype(np.int32), window_hi=hi.astype(np.int32),
+                     station_material=np.asarray(quad_material)[quads[start[:-1]]].astype(np.int32),
+                     gauge_length=gauge_length)
+
+
+@ti.func
+def window_weight(centre_j, length_j, centre_k, gauge_length):
+    """The part of station j's extent inside station k's window (0 when the gauge length is 0
+    and j is not k: the section alone), -, in [0, 1]."""
+    lo = ti.max(centre_j - 0.5 * length_j, centre_k - 0.5 * gauge_length)
+    hi = ti.min(centre_j + 0.5 * length_j, centre_k + 0.5 * gauge_length)
+    return ti.max(hi - lo, 0.0) / length_j
+
+
+@ti.data_oriented
+class YarnGauge:
+    """The stations of a GaugePlan on the device, and the per-step fields of the criterion.
+
+    Fields: quad_station (E,); station_start (S+1,), station_quads; station_centre,
+    station_length (S,) m; station_volume (S,) m^3; window_lo, window_hi (S,);
+    station_material (S,). Per step: quad_measure (E,) the element's along-yarn stress, Pa (its
+    mean over the Gauss points with the full formulation); quad_pending (E,) 1: the station broke,
+    the element erodes at the next step; station_stress (S,) section stress, Pa; station_gauge (S,)
+    non-local stress, Pa (0 for a broken station); station_alive (S,).
+    """
+
+    def __init__(self, plan: GaugePlan):
+        real = backend.real
+        s, e = plan.station_count, len(plan.quad_station)
+        self.plan = plan
+        self.count = s
+        self.gauge_length = float(plan.gauge_length)
+        fields = dict(quad_station=(ti.i32, e), station_start=(ti.i32, s + 1),
+                      station_quads=(ti.i32, len(plan.station_quads)), station_centre=(real, s),
+                      station_length=(real, s), station_volume=(real, s), window_lo=(ti.i32, s),
+                      window_hi=(ti.i32, s), station_material=(ti.i32, s))
+        for name, (dtype, n) in fields.items():
+            setattr(self, name, ti.field(dtype, shape=n))
+            backend.load(getattr(self, name), getattr(plan, name))
+        self.quad_measure = ti.field(real, shape=e)
+        self.quad_pending = ti.field(ti.i8, shape=e)
+        self.station_stress = ti.field(real, shape=s)
+        self.station_gauge = ti.field(real, shape=s)
+        self.station_alive = ti.field(ti.i8, shape=s)
+        self.station_alive.fill(1)
+
+    def flag(self, state, quads, launches) -> None:
+        """After this step's forces and erosion: the section stresses, the non-local stresses, and
+        the stations that break (their elements erode at the next step)."""
+        station_section_stress(state, quads, self)
+        station_gauge_stress(self)
+        flag_broken_stations(quads, self)
+        launches["yarn_gauge"] += 3
+
+
+@ti.kernel
+def station_section_stress(state: ti.template(), quads: ti.template(), gauge: ti.template()):
+    """s_k = sum(sig_a V) / sum(V) over each live station's elements, Pa. A station with an
+    eroded element is broken from now on (its elements erode together)."""
+    for k in range(gauge.count):
+        if gauge.station_alive[k]:
+            force = 0.0
+            alive = 1
+            for i in range(gauge.station_start[k], gauge.station_start[k + 1]):
+                i_e = gauge.station_quads[i]
+                alive &= ti.i32(state.quad_alive[i_e])
+                force += gauge.quad_measure[i_e] * quads.volume[i_e]
+            gauge.station_stress[k] = force / gauge.station_volume[k]
+            if alive == 0:
+                gauge.station_alive[k] = ti.i8(0)
+
+
+@ti.kernel
+def station_gauge_stress(gauge: ti.template()):
+    """The non-local stress of each live station: the volume-weighted mean of the section
+    stresses of its yarn's live stations within the window, Pa (0 for a broken station, or one
+    with a broken station in its window: it cannot break again)."""
+    for k in range(gauge.count):
+        value = 0.0
+        if gauge.station_alive[k]:
+            total = 0.0
+            weight = 0.0
+            intact = 1
+            for j in range(gauge.window_lo[k], gauge.window_hi[k] + 1):
+                intact &= ti.i32(gauge.station_alive[j])
+                w = gauge.station_volume[j]
+                if j != k:
+                    w *= window_weight(gauge.station_centre[j], gauge.station_length[j], gauge.station_centre[k],
+                                       gauge.gauge_length)
+                total += w * gauge.station_stress[j]
+                weight += w
+            if intact:
+                value = total / weight
+        gauge.station_gauge[k] = value
+
+
+@ti.kernel
+def flag_broken_stations(quads: ti.template(), gauge: ti.template()):
+    """A station breaks where its non-local stress reaches its material's strength and is the
+    largest in its window (ties: the lower station id); its elements are flagged to erode."""
+    for k in range(gauge.count):
+        value = gauge.station_gauge[k]
+        limit = quads.materials.strength[gauge.station_material[k]]
+        if limit > 0.0 and value >= limit:
+            largest = 1
+            for j in range(gauge.window_lo[k], gauge.window_hi[k] + 1):
+                other = gauge.station_gauge[j]
+                if other > value or (other == value and j < k):
+                    largest = 0
+            if largest:
+                for i in range(gauge.station_start[k], gauge.station_start[k + 1]):
+                    gauge.quad_pending[gauge.station_quads[i]] = ti.i8(1)

@@ -1,0 +1,150 @@
+"""The regularised criterion fibre_stress_gauge (taichifab/elements/yarn_gauge.py): its stations
+hold a yarn's whole width and its window one pitch at every mesh; its section and non-local
+stresses are the volume-weighted means computed independently here (numpy); a station breaks only
+where the non-local stress reaches the strength and peaks; and in a run every break takes the
+whole section, with no second break within a gauge length."""
+
+import numpy as np
+import pytest
+
+from conftest import meso_scene
+
+
+def _built(*overrides):
+    from taichifab.build import build
+
+    return build(meso_scene("target.meso.failure=fibre_stress_gauge", *overrides).scene)
+
+
+def _plan(built):
+    from taichifab.elements.yarn_gauge import gauge_plan
+
+    return gauge_plan(built.mesh, built.materials, built.quad_material, built.mesh.quad_areas())
+
+
+@pytest.mark.parametrize("across, per_span", [(2, 3), (4, 5), (6, 7)])
+def test_stations_hold_the_width_and_the_window_one_pitch(across, per_span):
+    from taichifab.homogenise import yarn_span
+
+    built = _built(f"target.meso.elements_across={across}", f"target.meso.elements_per_span={per_span}")
+    plan = _plan(built)
+    mesh = built.mesh
+    pitch = yarn_span(meso_scene().scene.target.fabric)
+    assert plan.gauge_length == pytest.approx(pitch)  # the default: one pitch
+    counts = np.diff(plan.station_start)
+    assert np.all(counts == across)  # a station is the yarn's whole width
+    assert plan.station_quads.size == np.count_nonzero(mesh.quad_yarn >= 0)
+    for k in range(0, plan.station_count, 37):  # every quad of a station: one ply, yarn and station index
+        quads = plan.station_quads[plan.station_start[k]:plan.station_start[k + 1]]
+        for name in ("quad_ply", "quad_yarn", "quad_station"):
+            assert len(set(getattr(mesh, name)[quads])) == 1
+    assert np.allclose(plan.station_length, pitch / per_span, rtol=1e-6)
+    interior = (plan.window_hi - plan.window_lo + 1) == per_span
+    # the yarn ends' stations have shorter windows; every other one holds exactly one pitch
+    assert interior.mean() > 0.5
+    width = plan.station_length[plan.window_lo[interior]] * per_span
+    assert np.allclose(width, pitch, rtol=1e-6)
+
+
+def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
+    from taichifab.build.finalize import finalize
+    from taichifab.elements import yarn_gauge as yg
+
+    built = _built()
+    sim = finalize(built, "cpu")
+    quads, state = sim.model.quads, sim.state
+    gauge = quads.gauge
+    plan = gauge.plan
+    strength = built.material.strength
+    rng = np.random.default_rng(7)
+    e = quads.count
+    measure = rng.uniform(0.2, 1.05, e) * strength
+    for k in rng.choice(plan.station_count - 2, 6, replace=False) + 1:  # a few loaded spots
+        quads_there = plan.station_quads[plan.station_start[k - 1]:plan.station_start[k + 2]]
+        measure[quads_there] = rng.uniform(1.0, 1.4, len(quads_there)) * strength
+    gauge.quad_measure.from_numpy(measure.astype(np.float32 if sim.model.features.precision == "f32" else np.float64))
+    alive = np.ones(e, np.int8)
+    dead_station = plan.station_count // 2
+    alive[plan.station_quads[plan.station_start[dead_station]]] = 0  # one element of it eroded
+    state.quad_alive.from_numpy(alive)
+    yg.station_section_stress(state, quads, gauge)
+    yg.station_gauge_stress(gauge)
+    yg.flag_broken_stations(quads, gauge)
+
+    volume = quads.volume.to_numpy().astype(np.float64)
+    section = np.array([np.sum(measure[q] * volume[q]) / np.sum(volume[q])
+                        for q in np.split(plan.station_quads, plan.station_start[1:-1])])
+    got = gauge.station_stress.to_numpy()
+    live = np.ones(plan.station_count, bool)
+    live[dead_station] = False
+    assert np.allclose(got[live], section[live], rtol=1e-5)
+    assert gauge.station_alive.to_numpy()[dead_station] == 0
+
+    c, h, L = plan.station_centre, plan.station_length, plan.gauge_length
+    expected = np.zeros(plan.station_count)
+    for k in range(plan.station_count):
+        js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
+        if not live[k] or not live[js].all():
+            continue  # broken, or a break within its gauge length: it cannot break (again)
+        inside = np.clip(np.minimum(c[js] + h[js] / 2, c[k] + L / 2) - np.maximum(c[js] - h[js] / 2, c[k] - L / 2),
+                         0, None) / h[js]
+        w = plan.station_volume[js] * np.where(js == k, 1.0, inside)
+        expected[k] = np.sum(w * section[js]) / np.sum(w)
+    gauge_stress = gauge.station_gauge.to_numpy()
+    assert np.allclose(gauge_stress, expected, rtol=1e-5)
+    assert np.all(gauge_stress[~live] == 0.0)
+
+    pending = gauge.quad_pending.to_numpy()
+    broke = np.array([pending[q].all() for q in np.split(plan.station_quads, plan.station_start[1:-1])])
+    assert broke.any()  # the draw puts some windows over the strength
+    g = gauge_stress  # the rule on the kernel's own values (the means are checked above)
+    for k in range(plan.station_count):
+        js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
+        peak = all(g[j] < g[k] or (g[j] == g[k] and j >= k) for j in js)
+        assert broke[k] == (g[k] >= strength and peak), k
+    # a station's quads are flagged together or not at all
+    partly = [pending[q].any() and not pending[q].all() for q in np.split(plan.station_quads, plan.station_start[1:-1])]
+    assert not any(partly)
+
+
+def test_a_run_breaks_whole_sections_one_per_gauge_length():
+    from taichifab import simulator
+
+    loaded = meso_scene("target.meso.failure=fibre_stress_gauge", "projectile.velocity_m_s=400",
+                        "solver.end_time_us=20")
+    r = simulator.run(loaded, progress=False)
+    s = r.summary  # by 20 us the sphere has broken the yarns under it (15 of them, 41 sections)
+    assert s["energy_balance_error"] < 0.02
+    built = _built("projectile.velocity_m_s=400")
+    plan = _plan(built)
+    alive = r.final["quad_alive"].astype(bool)
+    stations = np.split(plan.station_quads, plan.station_start[1:-1])
+    eroded = np.array([not alive[q].any() for q in stations])
+    assert not any(alive[q].any() and not alive[q].all() for q in stations)  # whole sections only
+    assert eroded.sum() * 2 == np.count_nonzero(~alive)  # and nothing else erodes (2 across)
+    assert eroded.sum() >= s["broken_yarns_per_ply"][0] >= 2
+    for k in np.flatnonzero(eroded):  # no second break within the gauge length of a break
+        js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
+        assert eroded[js].sum() == 1, k
+
+
+def test_the_gauge_length_key():
+    from taichifab.build.materials import target_yarn
+    from taichifab.homogenise import yarn_span
+
+    target = meso_scene("target.meso.failure=fibre_stress_gauge").scene.target
+    assert target_yarn(target).gauge_length == pytest.approx(yarn_span(target.fabric))  # null: one pitch
+    target = meso_scene("target.meso.failure=fibre_stress_gauge", "target.meso.failure_gauge_mm=1.5").scene.target
+    assert target_yarn(target).gauge_length == pytest.approx(1.5e-3)
+    from taichifab.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"target\.meso.*failure_gauge_mm is read only by failure 'fibre_stress_gauge'"):
+        meso_scene("target.meso.failure_gauge_mm=1.5")
+    target = meso_scene("target.meso.failure_gauge_mm=1.5", "target.meso.failure=fibre_stress_gauge").scene.target
+    assert target_yarn(target).gauge_length == pytest.approx(1.5e-3)  # the order of the keys does not matter
+
+
+def test_section_alone_with_a_zero_gauge():
+    plan = _plan(_built("target.meso.failure_gauge_mm=0"))
+    assert np.all(plan.window_lo == np.arange(plan.station_count))
+    assert np.all(plan.window_hi == np.arange(plan.station_count))
