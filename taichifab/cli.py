@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -76,6 +77,8 @@ def _parser() -> argparse.ArgumentParser:
     ver.add_argument("--arch", choices=["cpu", "cuda"], default="cpu")
     ver.add_argument("--json", dest="json_file", type=Path, default=None, help="write the results as JSON")
     ver.add_argument("--case", action="append", default=None, help="run only these cases")
+    ver.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
+                     help="processes at once, each with its share of the cores (default: one per core)")
     return p
 
 
@@ -216,7 +219,7 @@ def _validate(args) -> int:
 def _verify(args) -> int:
     from .verification import run_cases
 
-    report = run_cases(arch=args.arch, only=args.case)
+    report = run_cases(arch=args.arch, only=args.case, jobs=args.jobs or os.cpu_count() or 1)
     print(report.table())
     if args.json_file is not None:
         args.json_file.write_text(json.dumps(report.as_json(), indent=2))

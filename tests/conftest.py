@@ -21,6 +21,12 @@ def pytest_configure(config):
     arch = config.getoption("--arch")
     if arch:
         os.environ["TAICHIFAB_ARCH"] = arch
+    # pytest-xdist workers (-n N, the default: pyproject.toml) share the cores: each worker's Taichi
+    # gets its share of threads (TI_CPU_MAX_NUM_THREADS, which ti.init reads; a test that passes
+    # threads itself keeps them) instead of every worker starting one thread per core
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers > 1 and "TI_CPU_MAX_NUM_THREADS" not in os.environ:
+        os.environ["TI_CPU_MAX_NUM_THREADS"] = str(max(1, (os.cpu_count() or 1) // workers))
 
 
 def shipped_config(name: str) -> str:

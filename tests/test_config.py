@@ -103,15 +103,15 @@ def test_importing_config_and_geometry_does_not_import_taichi():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-def test_every_shipped_config_validates():
+def test_every_shipped_config_validates(capsys):
+    # `taichifab validate` builds each scene at its own fidelity (the mesh too: about 50 s for all)
+    import re
     from pathlib import Path
-
-    from taichifab.simulator import plan
 
     configs = sorted((Path(__file__).parent.parent / "configs").glob("*.yaml"))
     assert configs
     for path in configs:
-        loaded = load_config(path)
-        setup = plan(loaded.scene)
-        assert setup.mesh.quad_count > 0, path
         assert main(["validate", str(path)]) == 0
+        printed = capsys.readouterr().out
+        elements = re.search(r"valid scene .*; (\d+) elements, (\d+) nodes", printed)
+        assert elements and int(elements.group(1)) > 0 and int(elements.group(2)) > 0, (path, printed)

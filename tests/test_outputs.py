@@ -113,6 +113,17 @@ def test_verify_writes_the_json_contract(tmp_path, capsys):
     assert main(["verify", "--case", "no_such_case"]) == 2
 
 
+def test_verify_jobs_run_families_in_processes_and_keep_the_order():
+    from taichifab.verification import run_cases
+
+    names = ["yarn_wave_speed", "areal_density", "projectile_mass_sphere"]  # two families: two jobs
+    serial = run_cases(only=names, jobs=1)
+    parallel = run_cases(only=names, jobs=2)
+    assert [c.name for c in parallel.cases] == names
+    for a, b in zip(serial.cases, parallel.cases):
+        assert b.passed and b.measured == pytest.approx(a.measured, rel=1e-4), (a, b)
+
+
 def test_frames_give_a_paraview_series_and_an_animation(tmp_path):
     out = tmp_path / "frames"
     status = main(["run", "--quiet", "--out", str(out), "--set", "output.frames=3", "--set", "output.images=true",

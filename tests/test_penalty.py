@@ -34,6 +34,7 @@ def stopping_runs():
     return vp.penalty_study(None, vp.STOPPING, vp.LADDER[1:])
 
 
+@pytest.mark.slow  # CI checks the same tolerances on the full ladder: `taichifab verify`'s contact_penalty_convergence*
 def test_default_penalty_is_converged_on_a_stopping_woven_patch(stopping_runs):
     runs = stopping_runs
     c = vp.convergence(runs, "rebounded")

@@ -43,12 +43,44 @@ for _module in (mass, friction, bending, penalty):
     CASES.update(_module.CASES)
 
 
-def run_cases(arch: str = "cpu", only: list[str] | None = None) -> Report:
+def run_cases(arch: str = "cpu", only: list[str] | None = None, jobs: int = 1) -> Report:
+    """Run the cases ``only`` (default: all), in the table's order. ``jobs`` > 1 runs the families
+    in that many processes at once, each with its share of the CPU threads: the cases are mostly
+    one-threaded kernel compiles and small models, so on 2 cores two jobs take about 0.6 of the
+    time. The cases of one family module stay in one process (they share cached studies)."""
     from ..errors import ConfigError
 
     names = list(CASES) if not only else only
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise ConfigError([("--case", f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")])
-    return Report([CASES[n](arch) for n in names])
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        groups.setdefault(CASES[name].__module__, []).append(name)
+    jobs = max(1, min(int(jobs), len(groups)))
+    if jobs == 1:
+        return Report([CASES[n](arch) for n in names])
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    threads = max(1, (os.cpu_count() or 1) // jobs)
+    done: dict[str, CaseResult] = {}
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_job_threads, initargs=(threads,)) as pool:
+        for results in pool.map(_run_family, [(arch, g) for g in sorted(groups.values(), key=len, reverse=True)]):
+            done.update((r.name, r) for r in results)
+    return Report([done[n] for n in names])
+
+
+def _job_threads(threads: int) -> None:
+    """In a job process, before Taichi starts: its share of the CPU threads (ti.init reads it)."""
+    import os
+
+    os.environ.setdefault("TI_CPU_MAX_NUM_THREADS", str(threads))
+
+
+def _run_family(job: tuple) -> list[CaseResult]:
+    arch, names = job
+    return [CASES[n](arch) for n in names]
 
