@@ -1,8 +1,8 @@
 """The regularised criterion fibre_stress_gauge (taichifab/elements/yarn_gauge.py): its stations
 hold a yarn's whole width and its window one pitch at every mesh; its section and non-local
 stresses are the volume-weighted means computed independently here (numpy); a station breaks only
-where the non-local stress reaches the strength and peaks; and in a run every break takes the
-whole section, with no second break within a gauge length."""
+where the non-local stress reaches the strength and peaks, and not within a gauge length of a
+break until the unloading wave has crossed it; and in a run every break takes the whole section."""
 
 import numpy as np
 import pytest
@@ -56,6 +56,7 @@ def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
     gauge = quads.gauge
     plan = gauge.plan
     strength = built.material.strength
+    unloading = plan.gauge_length / built.material.wave_speed  # L / c, s
     rng = np.random.default_rng(7)
     e = quads.count
     measure = rng.uniform(0.2, 1.05, e) * strength
@@ -67,8 +68,10 @@ def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
     dead_station = plan.station_count // 2
     alive[plan.station_quads[plan.station_start[dead_station]]] = 0  # one element of it eroded
     state.quad_alive.from_numpy(alive)
-    yg.station_section_stress(state, quads, gauge)
-    yg.station_gauge_stress(gauge)
+    state.time[None] = 1e-6
+    yg.station_section_stress(state, quads, gauge)  # the dead station breaks now, at 1 us
+    state.time[None] = 1e-6 + 0.5 * unloading  # its window is still unloading
+    yg.station_gauge_stress(state, quads, gauge)
     yg.flag_broken_stations(quads, gauge)
 
     volume = quads.volume.to_numpy().astype(np.float64)
@@ -81,18 +84,28 @@ def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
     assert gauge.station_alive.to_numpy()[dead_station] == 0
 
     c, h, L = plan.station_centre, plan.station_length, plan.gauge_length
-    expected = np.zeros(plan.station_count)
-    for k in range(plan.station_count):
-        js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
-        if not live[k] or not live[js].all():
-            continue  # broken, or a break within its gauge length: it cannot break (again)
-        inside = np.clip(np.minimum(c[js] + h[js] / 2, c[k] + L / 2) - np.maximum(c[js] - h[js] / 2, c[k] - L / 2),
-                         0, None) / h[js]
-        w = plan.station_volume[js] * np.where(js == k, 1.0, inside)
-        expected[k] = np.sum(w * section[js]) / np.sum(w)
+
+    def nonlocal_stress(unloaded: bool):
+        """Over the live stations of each window; 0 for a broken station, and for a window with a
+        break still unloading."""
+        expected = np.zeros(plan.station_count)
+        for k in range(plan.station_count):
+            js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
+            if not live[k] or (not unloaded and not live[js].all()):
+                continue
+            js = js[live[js]]
+            inside = np.clip(np.minimum(c[js] + h[js] / 2, c[k] + L / 2) - np.maximum(c[js] - h[js] / 2, c[k] - L / 2),
+                             0, None) / h[js]
+            w = plan.station_volume[js] * np.where(js == k, 1.0, inside)
+            expected[k] = np.sum(w * section[js]) / np.sum(w)
+        return expected
+
+    expected = nonlocal_stress(unloaded=False)
     gauge_stress = gauge.station_gauge.to_numpy()
     assert np.allclose(gauge_stress, expected, rtol=1e-5)
     assert np.all(gauge_stress[~live] == 0.0)
+    neighbours = np.arange(plan.window_lo[dead_station], plan.window_hi[dead_station] + 1)
+    assert np.all(gauge_stress[neighbours] == 0.0)  # they cannot break while the break unloads
 
     pending = gauge.quad_pending.to_numpy()
     broke = np.array([pending[q].all() for q in np.split(plan.station_quads, plan.station_start[1:-1])])
@@ -105,6 +118,12 @@ def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
     # a station's quads are flagged together or not at all
     partly = [pending[q].any() and not pending[q].all() for q in np.split(plan.station_quads, plan.station_start[1:-1])]
     assert not any(partly)
+    # once the unloading wave has crossed the window, the neighbours of a break read their live stations
+    state.time[None] = 1e-6 + 1.5 * unloading
+    yg.station_gauge_stress(state, quads, gauge)
+    later = gauge.station_gauge.to_numpy()
+    assert np.allclose(later, nonlocal_stress(unloaded=True), rtol=1e-5)
+    assert np.all(later[neighbours[neighbours != dead_station]] > 0.0)
 
 
 def test_a_run_breaks_whole_sections_one_per_gauge_length():
@@ -123,9 +142,15 @@ def test_a_run_breaks_whole_sections_one_per_gauge_length():
     assert not any(alive[q].any() and not alive[q].all() for q in stations)  # whole sections only
     assert eroded.sum() * 2 == np.count_nonzero(~alive)  # and nothing else erodes (2 across)
     assert eroded.sum() >= s["broken_yarns_per_ply"][0] >= 2
-    for k in np.flatnonzero(eroded):  # no second break within the gauge length of a break
+    # no second break within the gauge length of a break while the first one unloads (L / c)
+    fail_time = np.full(built.mesh.quad_count, np.inf)
+    fail_time[r.final["eroded_elements"]] = r.final["failure_time_s"]
+    broke_at = np.array([fail_time[q].min() for q in stations])
+    unloading = plan.gauge_length / built.material.wave_speed
+    for k in np.flatnonzero(eroded):
         js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
-        assert eroded[js].sum() == 1, k
+        others = js[(js != k) & eroded[js]]
+        assert np.all(np.abs(broke_at[others] - broke_at[k]) >= unloading), (k, broke_at[others] - broke_at[k])
 
 
 def test_the_gauge_length_key():

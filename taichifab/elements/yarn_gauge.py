@@ -14,12 +14,17 @@ with the mesh:
   [c_k - L/2, c_k + L/2] (c_j: the station's centre along the yarn, reference length). With the
   default L = one yarn pitch and an odd number of elements per pitch the window holds exactly one
   pitch of whole stations at every mesh.
-- **Break.** A station breaks when its non-local stress reaches the strength and is the largest
-  in its window (ties go to the lower station id), and when no station in its window has broken:
-  within a gauge length of a break the yarn carries no load, so the unloading wave, not the
-  criterion, decides what follows. Its elements erode together at the next step (they are
-  flagged after this step's forces and read by the element kernel as its failure flag, so the
-  energy bookkeeping is the local criteria's; the lag is one time step).
+- **Break.** A station breaks when its non-local stress (over the live stations of its window)
+  reaches the strength and is the largest in its window (ties go to the lower station id). Its
+  elements erode together at the next step (they are flagged after this step's forces and read
+  by the element kernel as its failure flag, so the energy bookkeeping is the local criteria's;
+  the lag is one time step).
+- **After a break** the stations within its window cannot break until the unloading wave has
+  crossed the window (L / c after the break, c the yarn's wave speed): until then they still
+  hold the stress they carried, and would break one after another along the yarn. Later they
+  may break again if something loads them (the sphere dragging a yarn end): a first version that
+  never let them break let one stretch to 2.8 times its length and the run go unstable
+  (docs/failure.md).
 
 Station tables are built once from the mesh's yarn indices (FabricMesh.quad_yarn, quad_station,
 within a ply); elements that are not yarn elements, or whose material uses another criterion,
@@ -138,7 +143,8 @@ class YarnGauge:
     station_material (S,). Per step: quad_measure (E,) the element's along-yarn stress, Pa (its
     mean over the Gauss points with the full formulation); quad_pending (E,) 1: the station broke,
     the element erodes at the next step; station_stress (S,) section stress, Pa; station_gauge (S,)
-    non-local stress, Pa (0 for a broken station); station_alive (S,).
+    non-local stress, Pa (0 for a broken station, or one whose window holds a break younger than
+    the unloading time); station_alive (S,); station_break_time (S,) s (-1 while intact).
     """
 
     def __init__(self, plan: GaugePlan):
@@ -160,12 +166,14 @@ class YarnGauge:
         self.station_gauge = ti.field(real, shape=s)
         self.station_alive = ti.field(ti.i8, shape=s)
         self.station_alive.fill(1)
+        self.station_break_time = ti.field(ti.f64, shape=s)
+        self.station_break_time.fill(-1.0)
 
     def flag(self, state, quads, launches) -> None:
         """After this step's forces and erosion: the section stresses, the non-local stresses, and
         the stations that break (their elements erode at the next step)."""
         station_section_stress(state, quads, self)
-        station_gauge_stress(self)
+        station_gauge_stress(state, quads, self)
         flag_broken_stations(quads, self)
         launches["yarn_gauge"] += 3
 
@@ -173,7 +181,7 @@ class YarnGauge:
 @ti.kernel
 def station_section_stress(state: ti.template(), quads: ti.template(), gauge: ti.template()):
     """s_k = sum(sig_a V) / sum(V) over each live station's elements, Pa. A station with an
-    eroded element is broken from now on (its elements erode together)."""
+    eroded element is broken from now on (its elements erode together), at this step's time."""
     for k in range(gauge.count):
         if gauge.station_alive[k]:
             force = 0.0
@@ -185,28 +193,33 @@ def station_section_stress(state: ti.template(), quads: ti.template(), gauge: ti
             gauge.station_stress[k] = force / gauge.station_volume[k]
             if alive == 0:
                 gauge.station_alive[k] = ti.i8(0)
+                gauge.station_break_time[k] = state.time[None]
 
 
 @ti.kernel
-def station_gauge_stress(gauge: ti.template()):
+def station_gauge_stress(state: ti.template(), quads: ti.template(), gauge: ti.template()):
     """The non-local stress of each live station: the volume-weighted mean of the section
-    stresses of its yarn's live stations within the window, Pa (0 for a broken station, or one
-    with a broken station in its window: it cannot break again)."""
+    stresses of its yarn's live stations within the window, Pa; 0 for a broken station, and for
+    one whose window holds a break younger than the unloading time L / c (it cannot break yet)."""
+    t = state.time[None]
     for k in range(gauge.count):
         value = 0.0
         if gauge.station_alive[k]:
+            unloading = ti.f64(gauge.gauge_length / quads.materials.wave_speed[gauge.station_material[k]])
             total = 0.0
             weight = 0.0
-            intact = 1
+            settled = 1
             for j in range(gauge.window_lo[k], gauge.window_hi[k] + 1):
-                intact &= ti.i32(gauge.station_alive[j])
-                w = gauge.station_volume[j]
-                if j != k:
-                    w *= window_weight(gauge.station_centre[j], gauge.station_length[j], gauge.station_centre[k],
-                                       gauge.gauge_length)
-                total += w * gauge.station_stress[j]
-                weight += w
-            if intact:
+                if gauge.station_alive[j]:
+                    w = gauge.station_volume[j]
+                    if j != k:
+                        w *= window_weight(gauge.station_centre[j], gauge.station_length[j],
+                                           gauge.station_centre[k], gauge.gauge_length)
+                    total += w * gauge.station_stress[j]
+                    weight += w
+                elif t - gauge.station_break_time[j] < unloading:
+                    settled = 0
+            if settled:
                 value = total / weight
         gauge.station_gauge[k] = value
 
