@@ -127,29 +127,42 @@ def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
 
 
 def test_a_run_breaks_whole_sections_one_per_gauge_length():
-    from taichifab import simulator
+    from taichifab.build import build, finalize
+    from taichifab.runloop.runner import Runner
 
     loaded = meso_scene("target.meso.failure=fibre_stress_gauge", "projectile.velocity_m_s=400",
                         "solver.end_time_us=20")
-    r = simulator.run(loaded, progress=False)
+    built = build(loaded.scene)
+    sim = finalize(built, "cpu")
+    r = Runner(sim.model, sim.state, built, loaded.scene, sim.arch, sim.surface).run(loaded, progress=False)
     s = r.summary  # by 20 us the sphere has broken the yarns under it (15 of them, 41 sections)
     assert s["energy_balance_error"] < 0.02
-    built = _built("projectile.velocity_m_s=400")
-    plan = _plan(built)
+    gauge = sim.model.quads.gauge
+    plan = gauge.plan
     alive = r.final["quad_alive"].astype(bool)
     stations = np.split(plan.station_quads, plan.station_start[1:-1])
     eroded = np.array([not alive[q].any() for q in stations])
     assert not any(alive[q].any() and not alive[q].all() for q in stations)  # whole sections only
     assert eroded.sum() * 2 == np.count_nonzero(~alive)  # and nothing else erodes (2 across)
     assert eroded.sum() >= s["broken_yarns_per_ply"][0] >= 2
+    debris = gauge.station_debris.to_numpy().astype(bool)
+    assert np.all(eroded[debris])
+    broke = eroded & ~debris  # the stations the stress rule broke
+    c, h, L = plan.station_centre, plan.station_length, plan.gauge_length
+    for k in np.flatnonzero(debris):  # each debris station lies on a piece < L between two such breaks
+        same = np.arange(plan.reach_lo[k], plan.reach_hi[k] + 1)
+        left = same[(same < k) & broke[same]].max()
+        right = same[(same > k) & broke[same]].min()
+        assert np.all(debris[left + 1:right])
+        assert (c[right] - h[right] / 2) - (c[left] + h[left] / 2) < L
     # no second break within the gauge length of a break while the first one unloads (L / c)
     fail_time = np.full(built.mesh.quad_count, np.inf)
     fail_time[r.final["eroded_elements"]] = r.final["failure_time_s"]
     broke_at = np.array([fail_time[q].min() for q in stations])
     unloading = plan.gauge_length / built.material.wave_speed
-    for k in np.flatnonzero(eroded):
+    for k in np.flatnonzero(broke):
         js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
-        others = js[(js != k) & eroded[js]]
+        others = js[(js != k) & broke[js]]
         assert np.all(np.abs(broke_at[others] - broke_at[k]) >= unloading), (k, broke_at[others] - broke_at[k])
 
 
@@ -173,3 +186,45 @@ def test_section_alone_with_a_zero_gauge():
     plan = _plan(_built("target.meso.failure_gauge_mm=0"))
     assert np.all(plan.window_lo == np.arange(plan.station_count))
     assert np.all(plan.window_hi == np.arange(plan.station_count))
+
+
+@pytest.mark.parametrize("per_span", [3, 5])
+def test_a_piece_cut_free_shorter_than_the_gauge_length_breaks_off_as_debris(per_span):
+    from taichifab.build.finalize import finalize
+    from taichifab.elements import yarn_gauge as yg
+
+    built = _built(f"target.meso.elements_per_span={per_span}")
+    sim = finalize(built, "cpu")
+    quads, state, gauge = sim.model.quads, sim.state, sim.model.quads.gauge
+    plan = gauge.plan
+    stations = np.split(plan.station_quads, plan.station_start[1:-1])
+    yarn = built.mesh.quad_yarn[plan.station_quads[plan.station_start[:-1]]]
+    # the longest yarn; cuts along it, each piece between two cuts (or a cut and nothing) known
+    y = np.bincount(yarn).argmax()
+    ids = np.flatnonzero(yarn == y)
+    k0 = ids[len(ids) // 4]
+    gaps = [per_span - 1, per_span, 1]  # pieces of (per_span - 1), per_span (= L) and 1 station
+    cuts, k = [k0], k0
+    for g in gaps:
+        k += g + 1
+        cuts.append(k)
+    assert cuts[-1] + per_span < ids[-1]  # the last cut has yarn beyond it, longer than L
+    alive = np.ones(quads.count, np.int8)
+    for c in cuts:
+        alive[stations[c][0]] = 0  # one element of each cut station eroded
+    state.quad_alive.from_numpy(alive)
+    gauge.quad_measure.fill(0.0)
+    gauge.quad_pending.fill(0)
+    yg.station_section_stress(state, quads, gauge)
+    yg.flag_debris(quads, gauge)
+    pending = gauge.quad_pending.to_numpy()
+    flagged = np.array([pending[q].all() for q in stations])
+    assert not any(pending[q].any() and not pending[q].all() for q in stations)  # whole stations
+    expected = np.zeros(plan.station_count, bool)
+    start = cuts[0]
+    for g, end in zip(gaps, cuts[1:]):
+        if g < per_span:  # shorter than one pitch, the default gauge length
+            expected[start + 1:end] = True
+        start = end
+    assert expected.sum() == per_span  # (per_span - 1) + 1 stations
+    assert np.array_equal(flagged, expected)

@@ -25,6 +25,13 @@ with the mesh:
   may break again if something loads them (the sphere dragging a yarn end): a first version that
   never let them break let one stretch to 2.8 times its length and the run go unstable
   (docs/failure.md).
+- **Debris.** A piece of yarn cut free at both ends and shorter than the gauge length (a break at
+  each end, less than L of yarn between them) is below what the criterion resolves: it breaks off
+  as debris, its elements eroding at the next step (their strain and kinetic energy go to the
+  eroded account). Left in, such a piece of a few elements flew off at hundreds of m/s, its
+  compressed yarn elements buckled with a growth rate near the time step's, and the central
+  difference pumped energy into it: +0.1 J, 7 % of the impact energy, in a near-limit run
+  (docs/failure.md).
 
 Station tables are built once from the mesh's yarn indices (FabricMesh.quad_yarn, quad_station,
 within a ply); elements that are not yarn elements, or whose material uses another criterion,
@@ -48,6 +55,8 @@ class GaugePlan:
     (sum,) the quads of each station, CSR; station_centre (S,) position along the yarn, m;
     station_length (S,) extent along the yarn, m; station_volume (S,) m^3; window_lo,
     window_hi (S,) the first and last station of the same yarn whose extent meets the window;
+    reach_lo, reach_hi (S,) the first and last station of the same yarn that starts (ends) within
+    one gauge length of the station's far side (the stations a debris piece through it can hold);
     station_material (S,) material row (its strength is the limit); gauge_length m.
     """
 
@@ -59,6 +68,8 @@ class GaugePlan:
     station_volume: np.ndarray
     window_lo: np.ndarray
     window_hi: np.ndarray
+    reach_lo: np.ndarray
+    reach_hi: np.ndarray
     station_material: np.ndarray
     gauge_length: float
 
@@ -102,6 +113,7 @@ def gauge_plan(mesh, materials: list, quad_material: np.ndarray, volume: np.ndar
     station_volume = np.bincount(station_of, volume[quads], minlength=s)
     yarn_key = key[start[:-1], :2]
     lo, hi = np.arange(s), np.arange(s)
+    reach_lo, reach_hi = np.arange(s), np.arange(s)
     first = np.ones(s, dtype=bool)
     first[1:] = np.any(yarn_key[1:] != yarn_key[:-1], axis=1)
     yarn_of = np.cumsum(first) - 1
@@ -116,11 +128,19 @@ def gauge_plan(mesh, materials: list, quad_material: np.ndarray, volume: np.ndar
         hi_edge = np.searchsorted(c - 0.5 * h, c + 0.5 * gauge_length - 1e-9 * h, side="left") - 1
         lo[ids] = ids[0] + np.minimum(lo_edge, np.arange(len(ids)))
         hi[ids] = ids[0] + np.maximum(hi_edge, np.arange(len(ids)))
+        # a piece shorter than L through station k lies within L of k's far edges: the break
+        # bounding it on the left ends after c_k + h_k/2 - L, the one on the right starts
+        # before c_k - h_k/2 + L
+        left = np.searchsorted(c + 0.5 * h, c + 0.5 * h - gauge_length, side="left")
+        right = np.searchsorted(c - 0.5 * h, c - 0.5 * h + gauge_length, side="right") - 1
+        reach_lo[ids] = ids[0] + np.minimum(left, np.arange(len(ids)))
+        reach_hi[ids] = ids[0] + np.maximum(right, np.arange(len(ids)))
     quad_station = np.full(mesh.quad_count, -1, dtype=np.int32)
     quad_station[quads] = station_of
     return GaugePlan(quad_station=quad_station, station_start=start, station_quads=quads.astype(np.int32),
                      station_centre=station_centre, station_length=station_length, station_volume=station_volume,
                      window_lo=lo.astype(np.int32), window_hi=hi.astype(np.int32),
+                     reach_lo=reach_lo.astype(np.int32), reach_hi=reach_hi.astype(np.int32),
                      station_material=np.asarray(quad_material)[quads[start[:-1]]].astype(np.int32),
                      gauge_length=gauge_length)
 
@@ -139,12 +159,13 @@ class YarnGauge:
     """The stations of a GaugePlan on the device, and the per-step fields of the criterion.
 
     Fields: quad_station (E,); station_start (S+1,), station_quads; station_centre,
-    station_length (S,) m; station_volume (S,) m^3; window_lo, window_hi (S,);
+    station_length (S,) m; station_volume (S,) m^3; window_lo, window_hi, reach_lo, reach_hi (S,);
     station_material (S,). Per step: quad_measure (E,) the element's along-yarn stress, Pa (its
     mean over the Gauss points with the full formulation); quad_pending (E,) 1: the station broke,
     the element erodes at the next step; station_stress (S,) section stress, Pa; station_gauge (S,)
     non-local stress, Pa (0 for a broken station, or one whose window holds a break younger than
-    the unloading time); station_alive (S,); station_break_time (S,) s (-1 while intact).
+    the unloading time); station_alive (S,); station_break_time (S,) s (-1 while intact);
+    station_debris (S,) 1: the station broke off as part of a debris piece (flag_debris).
     """
 
     def __init__(self, plan: GaugePlan):
@@ -156,7 +177,8 @@ class YarnGauge:
         fields = dict(quad_station=(ti.i32, e), station_start=(ti.i32, s + 1),
                       station_quads=(ti.i32, len(plan.station_quads)), station_centre=(real, s),
                       station_length=(real, s), station_volume=(real, s), window_lo=(ti.i32, s),
-                      window_hi=(ti.i32, s), station_material=(ti.i32, s))
+                      window_hi=(ti.i32, s), reach_lo=(ti.i32, s), reach_hi=(ti.i32, s),
+                      station_material=(ti.i32, s))
         for name, (dtype, n) in fields.items():
             setattr(self, name, ti.field(dtype, shape=n))
             backend.load(getattr(self, name), getattr(plan, name))
@@ -166,16 +188,18 @@ class YarnGauge:
         self.station_gauge = ti.field(real, shape=s)
         self.station_alive = ti.field(ti.i8, shape=s)
         self.station_alive.fill(1)
+        self.station_debris = ti.field(ti.i8, shape=s)
         self.station_break_time = ti.field(ti.f64, shape=s)
         self.station_break_time.fill(-1.0)
 
     def flag(self, state, quads, launches) -> None:
-        """After this step's forces and erosion: the section stresses, the non-local stresses, and
-        the stations that break (their elements erode at the next step)."""
+        """After this step's forces and erosion: the section stresses, the debris pieces, the
+        non-local stresses, and the stations that break (their elements erode at the next step)."""
         station_section_stress(state, quads, self)
+        flag_debris(quads, self)
         station_gauge_stress(state, quads, self)
         flag_broken_stations(quads, self)
-        launches["yarn_gauge"] += 3
+        launches["yarn_gauge"] += 4
 
 
 @ti.kernel
@@ -194,6 +218,34 @@ def station_section_stress(state: ti.template(), quads: ti.template(), gauge: ti
             if alive == 0:
                 gauge.station_alive[k] = ti.i8(0)
                 gauge.station_break_time[k] = state.time[None]
+
+
+@ti.kernel
+def flag_debris(quads: ti.template(), gauge: ti.template()):
+    """Flag the elements of every live station on a piece of yarn cut at both ends that is shorter
+    than the gauge length: from the end of the nearest broken station on its left to the start
+    of the nearest on its right (both within reach) less than L."""
+    for k in range(gauge.count):
+        if gauge.station_alive[k]:
+            left = -1
+            j = k - 1
+            while j >= gauge.reach_lo[k] and left < 0:
+                if gauge.station_alive[j] == 0:
+                    left = j
+                j -= 1
+            right = -1
+            j = k + 1
+            while j <= gauge.reach_hi[k] and right < 0:
+                if gauge.station_alive[j] == 0:
+                    right = j
+                j += 1
+            if left >= 0 and right >= 0:
+                start = gauge.station_centre[left] + 0.5 * gauge.station_length[left]
+                end = gauge.station_centre[right] - 0.5 * gauge.station_length[right]
+                if end - start < gauge.gauge_length * (1.0 - 1e-6):
+                    gauge.station_debris[k] = ti.i8(1)
+                    for i in range(gauge.station_start[k], gauge.station_start[k + 1]):
+                        gauge.quad_pending[gauge.station_quads[i]] = ti.i8(1)
 
 
 @ti.kernel
