@@ -64,7 +64,7 @@ class Model:
     def __init__(self, mesh: FabricMesh, materials: list[MembraneProps], quad_material: np.ndarray,
                  features: Features, hourglass_coefficient: float, projectile: RigidShape | None,
                  contact: ContactParams | None, time_step_safety: float, fixed_time_step: float | None,
-                 bending_scale: float = 1.0, solid=None):
+                 bending_scale: float = 1.0, solid=None, hourglass_out_of_plane: str = "membrane"):
         self.features = features
         self.mesh = mesh
         self.materials = list(materials)
@@ -89,7 +89,8 @@ class Model:
             self.projectile_mass = float(solid.mass)
         self.solid_faces = solid.faces + mesh.node_count if solid is not None else np.zeros((0, 4), np.int64)
 
-        quad_plan_ = (quad_plan(mesh, materials, quad_material, hourglass_coefficient, features.quad_formulation)
+        quad_plan_ = (quad_plan(mesh, materials, quad_material, hourglass_coefficient, features.quad_formulation,
+                                hourglass_out_of_plane=hourglass_out_of_plane, bending_scale=bending_scale)
                       if mesh.quad_count else None)
         self.quad_plan = quad_plan_
         self.quad_area_np = quad_plan_.ref.area if quad_plan_ else np.zeros(0)
@@ -190,11 +191,11 @@ def build_model(mesh: FabricMesh, materials: list[MembraneProps], features: Feat
                 quad_material: np.ndarray | None = None, hourglass_coefficient: float = 0.05,
                 projectile: RigidShape | None = None, contact: ContactParams | None = None,
                 time_step_safety: float = 0.9, fixed_time_step: float | None = None,
-                bending_scale: float = 1.0, solid=None) -> Model:
+                bending_scale: float = 1.0, solid=None, hourglass_out_of_plane: str = "membrane") -> Model:
     """Build the static model; Taichi must already be initialised (``backend.init``)."""
     if quad_material is None:
         quad_material = np.zeros(mesh.quad_count, dtype=np.int32)
     if features.has_prescribed and not np.any(mesh.node_boundary == BoundaryKind.PRESCRIBED):
         raise ValueError("features.has_prescribed but the mesh has no prescribed nodes")
     return Model(mesh, materials, quad_material, features, hourglass_coefficient, projectile,
-                 contact, time_step_safety, fixed_time_step, bending_scale, solid)
+                 contact, time_step_safety, fixed_time_step, bending_scale, solid, hourglass_out_of_plane)

@@ -24,7 +24,8 @@ def _patch(distort=True):
     return mesh
 
 
-def _forces(mesh, disp, material=MEMBRANE, hourglass=0.05, scatter=False, formulation="one_point"):
+def _forces(mesh, disp, material=MEMBRANE, hourglass=0.05, scatter=False, formulation="one_point",
+            out_of_plane="membrane", bending_scale=1.0):
     backend.init("cpu", "f64")
     from taichifab.elements.assembly import gather_forces
     from taichifab.elements.membrane import membrane_forces, membrane_forces_full
@@ -33,7 +34,8 @@ def _forces(mesh, disp, material=MEMBRANE, hourglass=0.05, scatter=False, formul
 
     feats = Features(**{**FEATURES.__dict__, "force_assembly": "scatter" if scatter else "gather",
                         "quad_formulation": formulation})
-    model = build_model(mesh, [material], feats, hourglass_coefficient=hourglass)
+    model = build_model(mesh, [material], feats, hourglass_coefficient=hourglass,
+                        hourglass_out_of_plane=out_of_plane, bending_scale=bending_scale)
     state = State(model)
     backend.load(state.node_disp, disp)
     state.part_internal.fill(0.0)
@@ -83,20 +85,25 @@ def test_rigid_rotation_costs_nothing_and_strain_survives_rotation(formulation):
     assert e_rot == pytest.approx(e_flat, rel=1e-9)
 
 
-@pytest.mark.parametrize("scatter,formulation", [(False, "one_point"), (True, "one_point"), (False, "full")])
-def test_forces_are_the_energy_gradient(scatter, formulation):
+@pytest.mark.parametrize("scatter,formulation,out_of_plane", [(False, "one_point", "membrane"),
+                                                             (True, "one_point", "membrane"),
+                                                             (False, "full", "membrane"),
+                                                             (False, "one_point", "twist")])
+def test_forces_are_the_energy_gradient(scatter, formulation, out_of_plane):
     mesh = _patch()
     rng = np.random.default_rng(7)
     disp = rng.normal(scale=2e-5, size=(mesh.node_count, 3))
-    f, e0, h0, _, _ = _forces(mesh, disp, scatter=scatter, formulation=formulation)
+    f, e0, h0, _, _ = _forces(mesh, disp, scatter=scatter, formulation=formulation, out_of_plane=out_of_plane)
+    if out_of_plane == "twist":
+        assert h0 > 0.0
     for i_n, k in [(5, 0), (6, 2), (9, 1)]:
         step = 1e-9
         plus = disp.copy()
         plus[i_n, k] += step
         minus = disp.copy()
         minus[i_n, k] -= step
-        _, ep, hp, _, _ = _forces(mesh, plus, scatter=scatter, formulation=formulation)
-        _, em, hm, _, _ = _forces(mesh, minus, scatter=scatter, formulation=formulation)
+        _, ep, hp, _, _ = _forces(mesh, plus, scatter=scatter, formulation=formulation, out_of_plane=out_of_plane)
+        _, em, hm, _, _ = _forces(mesh, minus, scatter=scatter, formulation=formulation, out_of_plane=out_of_plane)
         numeric = -((ep + hp) - (em + hm)) / (2 * step)
         assert f[i_n, k] == pytest.approx(numeric, rel=1e-5, abs=1e-6 * np.abs(f).max())
 
@@ -110,6 +117,37 @@ def test_hourglass_mode_is_resisted_and_counted():
     assert hg > 0.0
     _, _, hg_none, _, _ = _forces(mesh, disp, hourglass=0.0)
     assert hg_none == 0.0
+
+
+@pytest.mark.parametrize("bending_scale", [1.0, 0.1])
+def test_twist_spring_takes_the_out_of_plane_hourglass_mode(bending_scale):
+    """With hourglass_out_of_plane 'twist' the out-of-plane mode w = +-w0 of a flat a x b element
+    costs the plate's twist energy 8 G12 t^3 w0^2 / (3 A) (x bending_scale; quad_reference's
+    closed form), the in-plane mode still the membrane spring's; with 'membrane' both the latter."""
+    from taichifab.elements.quad_reference import hourglass_stiffness
+    from taichifab.geometry.mesh import FabricMesh
+
+    a, b = 0.4e-3, 0.25e-3
+    X = np.array([[0.0, 0.0, 0.0], [a, 0.0, 0.0], [a, b, 0.0], [0.0, b, 0.0]])
+    mesh = FabricMesh(node_position=X, node_ply=np.zeros(4, np.int32), node_boundary=np.zeros(4, np.int8),
+                      quad_conn=np.array([[0, 1, 2, 3]]), quad_ply=np.zeros(1, np.int32),
+                      quad_axis=np.array([[1.0, 0.0]]))
+    h, w0 = np.array([1.0, -1.0, 1.0, -1.0]), 1e-7
+    t, G, A = MEMBRANE.thickness, MEMBRANE.G12, a * b
+    twist = 8.0 * G * t**3 * w0**2 / (3.0 * A) * bending_scale
+    dndx = np.array([[[-1 / a, -1 / b], [1 / a, -1 / b], [1 / a, 1 / b], [-1 / a, 1 / b]]]) / 2.0
+    k = float(hourglass_stiffness(0.05, np.array([MEMBRANE.E11]), np.array([t]), np.array([A]), dndx)[0])
+    out = np.zeros((4, 3))
+    out[:, 2] = w0 * h
+    inplane = np.zeros((4, 3))
+    inplane[:, 0] = w0 * h
+    _, e_out, hg_out, _, _ = _forces(mesh, out, out_of_plane="twist", bending_scale=bending_scale)
+    _, _, hg_in, _, _ = _forces(mesh, inplane, out_of_plane="twist", bending_scale=bending_scale)
+    _, _, hg_out_membrane, _, _ = _forces(mesh, out)
+    assert e_out == pytest.approx(0.0, abs=1e-12 * hg_out)  # a zero-energy mode of the one-point element
+    assert hg_out == pytest.approx(twist, rel=1e-9)
+    assert hg_in == pytest.approx(0.5 * k * w0**2, rel=1e-9)
+    assert hg_out_membrane == pytest.approx(0.5 * k * w0**2, rel=1e-9)
 
 
 def test_stable_step_is_length_over_wave_speed():

@@ -48,7 +48,8 @@ def _model(built: BuiltScene):
         projectile=body if isinstance(body, RigidShape) else None,
         solid=body if isinstance(body, SolidProjectile) else None,
         contact=ContactParams(built.contact.friction, built.contact.penalty_scale),
-        time_step_safety=sv.time_step_safety, fixed_time_step=sv.fixed_time_step, bending_scale=sv.bending_scale)
+        time_step_safety=sv.time_step_safety, fixed_time_step=sv.fixed_time_step, bending_scale=sv.bending_scale,
+        hourglass_out_of_plane=sv.hourglass_out_of_plane)
 
 
 def _surface(built: BuiltScene, model):

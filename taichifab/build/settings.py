@@ -10,7 +10,7 @@ class SolverSettings:
     """How the model is integrated (from the scene's solver: block, plus target.meso.bending_scale).
 
     arch: 'cpu' or 'cuda'; precision: 'f32' or 'f64'; force_assembly: 'gather' or 'scatter';
-    hourglass_coefficient: -; time_step_safety: fraction of the stable time step, -;
+    hourglass_coefficient: -; hourglass_out_of_plane: 'membrane' or 'twist'; time_step_safety: fraction of the stable time step, -;
     fixed_time_step: s (None: the computed stable step); bending_scale: factor on the yarns'
     bending stiffness, -; end_time: s; output_interval: s; energy_error_limit: fraction of the
     initial energy; early_stop: stop once the outcome is decided.
@@ -27,6 +27,7 @@ class SolverSettings:
     output_interval: float
     energy_error_limit: float
     early_stop: bool
+    hourglass_out_of_plane: str = "membrane"
 
 
 @dataclass
@@ -54,7 +55,7 @@ def solver_settings(scene) -> SolverSettings:
         fixed_time_step=None if sv.time_step_us is None else sv.time_step_us * 1e-6,
         bending_scale=scene.target.meso.bending_scale, end_time=sv.end_time_us * 1e-6,
         output_interval=sv.output_interval_us * 1e-6, energy_error_limit=sv.energy_error_limit,
-        early_stop=sv.early_stop)
+        early_stop=sv.early_stop, hourglass_out_of_plane=sv.hourglass_out_of_plane)
 
 
 def contact_settings(scene) -> ContactSettings:

@@ -267,6 +267,12 @@ class Solver(Strict):
         description="fixed time step, us, instead of the computed stable one (checked against it)")
     hourglass_coefficient: float = Field(
         default=0.05, ge=0, le=0.5, description="stiffness hourglass control coefficient, dimensionless")
+    hourglass_out_of_plane: Literal["membrane", "twist"] = Field(
+        default="membrane",
+        description="what resists the one-point quad's out-of-plane hourglass mode (nodal w = +-w0, the "
+                    "element's twist): 'membrane', the in-plane hourglass spring (coefficient x E t); "
+                    "'twist', the plate's twisting stiffness 16 G12 t^3 / (3 A) x target.meso.bending_scale "
+                    "(docs/failure.md, section on bending and hourglass)")
     force_assembly: Literal["gather", "scatter"] = Field(
         default="gather",
         description="gather: node-centric, deterministic; scatter: element-centric atomic adds")

@@ -24,6 +24,7 @@ from ..fixed_point import add_part
 from ..failure import failure_limit, failure_measure
 from ..materials.table import MaterialTable
 from .assembly import gather_forces
+from .hinge import _normal_gradient, _quad_forces
 from .quad_reference import QuadPlan, node_element_incidence
 from .yarn_gauge import GaugePlan, YarnGauge
 
@@ -131,8 +132,28 @@ def membrane_forces(model: ti.template(), state: ti.template(), quads: ti.templa
             f1 = -vol * (pa * b[1, 0] + pb * b[1, 1]) - k_hg * g[1] * qh
             f2 = -vol * (pa * b[2, 0] + pb * b[2, 1]) - k_hg * g[2] * qh
             f3 = -vol * (pa * b[3, 0] + pb * b[3, 1]) - k_hg * g[3] * qh
+            hg_energy = 0.5 * k_hg * qh.norm_sqr()
+            if ti.static(quads.has_twist_hg):
+                # W = k |q|^2 / 2 - (k - k_w) (q . n)^2 / 2, n the current diagonal normal: the part
+                # of q along n (the out-of-plane mode) on the twist spring k_w; the exact gradient,
+                # through q and through n (hinge.py's normal gradient), so it stays conservative
+                x0 = model.node_ref[conn[0]] + u0
+                x1 = model.node_ref[conn[1]] + u1
+                d1 = model.node_ref[conn[2]] + u2 - x0
+                d2 = model.node_ref[conn[3]] + u3 - x1
+                big_n = d1.cross(d2)
+                n = big_n.normalized()
+                q_n = qh.dot(n)
+                soften = k_hg - quads.hg_twist_stiffness[i_e]
+                a0, a1, a2, a3 = _quad_forces(-_normal_gradient(-soften * q_n * qh, big_n), d1, d2)
+                along = soften * q_n * n
+                f0 += g[0] * along + a0
+                f1 += g[1] * along + a1
+                f2 += g[2] * along + a2
+                f3 += g[3] * along + a3
+                hg_energy -= 0.5 * soften * q_n * q_n
             finish_element(model, state, quads, i_e, conn, f0, f1, f2, f3, ti.f64(vol * w),
-                           ti.f64(0.5 * k_hg * qh.norm_sqr()), s1, s1, i_m, erosion, scatter, want_energy)
+                           ti.f64(hg_energy), s1, s1, i_m, erosion, scatter, want_energy)
 
 
 @ti.kernel
@@ -212,6 +233,10 @@ class QuadMembranes:
         self.gamma = ti.Vector.field(4, real, shape=e, layout=aos)
         self.volume = ti.field(real, shape=e)
         self.hg_stiffness = ti.field(real, shape=e)
+        self.has_twist_hg = plan.hg_twist_stiffness is not None  # read with ti.static in the kernel
+        if self.has_twist_hg:
+            self.hg_twist_stiffness = ti.field(real, shape=e)
+            backend.load(self.hg_twist_stiffness, plan.hg_twist_stiffness)
         self.material = ti.field(ti.i32, shape=e)
         self.ply = ti.field(ti.i32, shape=e)
         backend.load(self.conn, plan.conn.astype(np.int32))

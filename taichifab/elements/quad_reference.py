@@ -124,7 +124,8 @@ class QuadPlan:
 
     conn (E, 4) node ids; material (E,) row in the materials list; ply (E,) ply index;
     ref: QuadReference; thickness (E,) mass and stiffness thickness, m; mass (E,) kg;
-    hg_stiffness (E,) N/m; node_mass (N,) lumped, kg; node_thickness (N,) the nodal thickness the
+    hg_stiffness (E,) N/m; hg_twist_stiffness (E,) N/m the out-of-plane hourglass spring with
+    solver.hourglass_out_of_plane 'twist' (None: the in-plane spring resists that mode too); node_mass (N,) lumped, kg; node_thickness (N,) the nodal thickness the
     contact offsets from (half of it each side), m; bending_thickness (N,) the nodal thickness
     the bending hinges use, m; gauss: (dndx (E, 4, 4, 2) 1/m, weight (E, 4) m^2) with the full
     formulation, else None.
@@ -141,10 +142,27 @@ class QuadPlan:
     node_thickness: np.ndarray
     bending_thickness: np.ndarray
     gauss: tuple | None
+    hg_twist_stiffness: np.ndarray | None = None
+
+
+def twist_hourglass_stiffness(shear_modulus: np.ndarray, thickness_cubed: np.ndarray, area: np.ndarray,
+                              bending_scale: float) -> np.ndarray:
+    """The out-of-plane hourglass spring per element, N/m: the plate's own stiffness of that mode.
+
+    The mode is w = +-w0 at alternate corners, the bilinear w = 4 w0 x y / (a b) of a rectangle
+    a x b, a uniform twist: kappa_xy = d2w/dxdy = 4 w0 / A. Its strain energy in an orthotropic
+    plate with nu12 = 0 is U = 2 D66 kappa_xy^2 A, D66 = G12 t^3 / 12 (the twisting term of
+    Kirchhoff plate theory: S. Timoshenko and S. Woinowsky-Krieger, *Theory of Plates and Shells*,
+    2nd ed., McGraw-Hill 1959, ch. 11, eq. 212), so U = 8 G12 t^3 w0^2 / (3 A). The hourglass
+    amplitude of the mode is q = sum_a gamma_a w_a = w0 (gamma = h / 4 on a rectangle), and
+    U = k q^2 / 2 gives k = 16 G12 t^3 / (3 A), times the bending scale the hinges use. The
+    hinges cannot resist it: the diagonal normal (x2 - x0) x (x3 - x1) of a twisted element does
+    not turn. shear_modulus (E,) Pa; thickness_cubed (E,) m^3; area (E,) m^2."""
+    return bending_scale * 16.0 * shear_modulus * thickness_cubed / (3.0 * area)
 
 
 def quad_plan(mesh, materials: list, quad_material: np.ndarray, hourglass_coefficient: float,
-              formulation: str) -> QuadPlan:
+              formulation: str, hourglass_out_of_plane: str = "membrane", bending_scale: float = 1.0) -> QuadPlan:
     """The quad block of a FabricMesh with element materials (MembraneProps, SI units).
 
     With variable nodal thickness (yarn elements) the one-point element carries the mean of its
@@ -170,9 +188,19 @@ def quad_plan(mesh, materials: list, quad_material: np.ndarray, hourglass_coeffi
     if mesh.node_contact_thickness is not None:
         node_thickness = mesh.node_contact_thickness
     mass = density * thickness * ref.area
+    twist = None
+    if hourglass_out_of_plane == "twist" and formulation != "full":
+        cubed = (mesh.node_thickness[mesh.quad_conn] ** 3).mean(axis=1) if mesh.node_thickness is not None else thickness**3
+        if mesh.node_thickness is not None and mesh.quad_yarn is not None and np.any(mesh.quad_yarn < 0):
+            membrane = mesh.quad_yarn < 0
+            cubed[membrane] = thickness[membrane] ** 3
+        shear = np.array([materials[m].G12 for m in quad_material])
+        twist = twist_hourglass_stiffness(shear, cubed, ref.area, bending_scale)
+    elif hourglass_out_of_plane not in ("membrane", "twist"):
+        raise ValueError(f"hourglass_out_of_plane must be 'membrane' or 'twist', not {hourglass_out_of_plane!r}")
     gauss = gauss_reference(mesh.node_position, mesh.quad_conn, ref) if formulation == "full" else None
     return QuadPlan(conn=mesh.quad_conn, material=np.asarray(quad_material), ply=mesh.quad_ply, ref=ref,
                     thickness=thickness, mass=mass,
                     hg_stiffness=hourglass_stiffness(hourglass_coefficient, modulus, thickness, ref.area, ref.dndx),
                     node_mass=lumped_mass(n, mesh.quad_conn, mass), node_thickness=node_thickness,
-                    bending_thickness=bending_thickness, gauss=gauss)
+                    bending_thickness=bending_thickness, gauss=gauss, hg_twist_stiffness=twist)
