@@ -62,6 +62,9 @@ def test_sliding_block_stops_after_v_squared_over_two_mu_g():
     r = vf.stopping_distance(0.2, 0.2, 15.0)
     assert r["stopped"]
     assert r["distance"] == pytest.approx(r["expected"], rel=0.02)
+    # the frictional work the solver reports is the kinetic energy the piece lost (work-energy)
+    assert r["kinetic_lost"] == pytest.approx(0.5 * r["mass"] * 15.0**2, rel=0.01)
+    assert r["friction_work"] == pytest.approx(r["kinetic_lost"], rel=0.02)
 
 
 def test_stopping_distance_scales_with_speed_squared_and_inverse_mu():
@@ -69,5 +72,7 @@ def test_stopping_distance_scales_with_speed_squared_and_inverse_mu():
     grippy = vf.stopping_distance(0.5, 0.2, 15.0)
     assert slow["distance"] == pytest.approx(slow["expected"], rel=0.02)
     assert grippy["distance"] == pytest.approx(grippy["expected"], rel=0.02)
+    for r in (slow, grippy):
+        assert r["friction_work"] == pytest.approx(r["kinetic_lost"], rel=0.02)
     # d = v^2 M / (2 mu N): the ratio of the two runs from their inputs alone
     assert slow["distance"] / grippy["distance"] == pytest.approx((7.5**2 / 0.2) / (15.0**2 / 0.5), rel=0.02)

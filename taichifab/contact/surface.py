@@ -585,8 +585,11 @@ def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(
         if speed > 0.0 and inv_n + inv_s > 0.0:
             ft = ti.min(sc.friction * fn, speed / ((inv_n + inv_s) * dt))
             f -= ft * v_t / speed
-            v_now = state.node_vel[i_n] - v_s
-            add_energy(state, "friction_work", ft * (v_now - v_now.dot(nrm) * nrm).norm() * dt)
+            # its work over the step: the force times the mean slip speed, the predicted speed
+            # falling by ft dt (1/m_n + sum w^2/m_a) under it (half the kinetic energy of the
+            # relative motion when it sticks; the earlier estimate, ft times the slip speed before
+            # the step, counted that twice)
+            add_energy(state, "friction_work", ft * dt * (speed - 0.5 * ft * dt * (inv_n + inv_s)))
     add_contact_force(state, i_n, f)
     for a in ti.static(range(4)):
         add_contact_force(state, conn[a], -w[a] * f)

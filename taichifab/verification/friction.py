@@ -49,6 +49,11 @@ Closed forms:
   principle (Meriam & Kraige, *Engineering Mechanics: Dynamics*, 7th ed., Wiley 2012, art. 3/6,
   eq. 3/15: U = Delta T) its centre of mass stops after d = v^2 / (2 mu g_eff), g_eff = N / M,
   M the piece's mass.
+* ``friction_dissipation``: in the same run, the frictional work the solver reports
+  (``friction_work``, the energy account a run's ``history/energy/friction_J`` shows) must equal the
+  kinetic energy the piece lost, M v^2 / 2 (the same work-energy principle: the normal load does
+  no work while the piece slides flat). It checks the account, which the energy balance does not
+  use (that takes the contact forces' own work).
 
 Units: SI throughout (m, s, kg, N).
 """
@@ -385,6 +390,10 @@ def stopping_distance(mu: float, normal: float, speed: float, arch: str = "cpu",
     v = pair.state.node_vel.to_numpy()
     v[pair.upper, 0] += speed
     backend.load(pair.state.node_vel, v)
+    m_all = pair.node_mass[pair.upper]
+    v_up = pair.state.node_vel.to_numpy()[pair.upper]
+    kinetic0 = 0.5 * float(np.sum(m_all * np.sum(v_up**2, axis=1)))
+    friction0 = float(pair.state.friction_work[None])
     x0, t0 = pair.centre_of_mass_x(), float(pair.state.time[None])
     g_eff = normal / pair.mass
     expected = speed**2 / (2.0 * mu * g_eff)
@@ -397,13 +406,22 @@ def stopping_distance(mu: float, normal: float, speed: float, arch: str = "cpu",
         if np.dot(m, pair.state.node_vel.to_numpy()[pair.upper, 0]) / m.sum() < 1e-3 * speed:
             stopped = True
             break
+    v_up = pair.state.node_vel.to_numpy()[pair.upper]
+    kinetic = 0.5 * float(np.sum(m_all * np.sum(v_up**2, axis=1)))
     return dict(distance=pair.centre_of_mass_x() - x0, expected=expected, stopped=stopped,
+                kinetic_lost=kinetic0 - kinetic, friction_work=float(pair.state.friction_work[None]) - friction0,
                 time=float(pair.state.time[None]) - t0, t_stop=t_stop, g_eff=g_eff, mass=pair.mass, dt=pair.dt)
+
+
+@functools.lru_cache(maxsize=None)
+def _default_stop(arch: str) -> dict:
+    """The stopping run both stopping cases read (mu the default, N = 0.2 N, 15 m/s)."""
+    return stopping_distance(_default_mu(), 0.2, 15.0, arch)
 
 
 def case_friction_block_stopping_distance(arch: str) -> CaseResult:
     mu, normal, speed = _default_mu(), 0.2, 15.0
-    r = stopping_distance(mu, normal, speed, arch)
+    r = _default_stop(arch)
     return CaseResult("friction_block_stopping_distance", r["expected"] * 1e6, r["distance"] * 1e6, 0.02, "um",
                       f"1 mm yarn piece ({r['mass'] * 1e9:.4g} ug) at {speed:g} m/s under N = {normal:g} N "
                       f"(g_eff = {r['g_eff']:.4g} m/s^2, mu = {mu:g}) on a fixed yarn; v^2 / (2 mu g_eff); "
@@ -411,8 +429,17 @@ def case_friction_block_stopping_distance(arch: str) -> CaseResult:
                       f"(v / (mu g_eff) = {r['t_stop'] * 1e6:.3g} us)")
 
 
+def case_friction_dissipation(arch: str) -> CaseResult:
+    r = _default_stop(arch)
+    return CaseResult("friction_dissipation", r["kinetic_lost"] * 1e6, r["friction_work"] * 1e6, 0.02, "uJ",
+                      f"the run of friction_block_stopping_distance: frictional work reported while the piece "
+                      f"slides to rest against the kinetic energy it lost, M v^2 / 2 "
+                      f"({'stopped' if r['stopped'] else 'NOT stopped'})")
+
+
 CASES = {
     "friction_pull_force": case_friction_pull_force,
     "friction_stick": case_friction_stick,
     "friction_block_stopping_distance": case_friction_block_stopping_distance,
+    "friction_dissipation": case_friction_dissipation,
 }
