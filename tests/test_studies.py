@@ -32,13 +32,18 @@ def test_three_ply_stack_is_pierced_ply_by_ply_and_the_balance_closes():
     assert all(h[f"energy/ply_{k}/internal_J"].max() > 0.0 for k in (1, 2, 3))
     t1, t2, t3 = s["perforation_time_per_ply_s"]
     assert np.all(np.isfinite([t1, t2, t3])) and s["residual_velocity_m_s"] > 500
-    # all three are pierced within a couple of microseconds, in an order that is NOT asserted: at
-    # this speed the flat face of the FSP loads the stack together. In the default mode the order
-    # and the spread change from run to run (contact forces summed in parallel, in no fixed
-    # order): five runs gave 3.3/3.6/4.2, 3.8/3.5/3.8, 3.3/3.5/4.3, 3.3/3.6/4.6 and 3.3/3.6/3.1 us,
-    # and one under load at 0.2.0.dev1 2.8 to 5.0 us. So the run is deterministic here
-    # (solver.deterministic): 4.5/3.6/3.6 us at 0.2.0.dev1, on any thread count
-    assert max(t1, t2, t3) - min(t1, t2, t3) < 2e-6
+    # the flat face of the FSP loads the stack together at this speed: the plies are pierced
+    # together, not one after another, in an order that is NOT asserted. Pierced one after
+    # another, each only once the one in front had gone, the last would follow the first by about
+    # two single-ply piercing times (the first ply's time, min(t), at least); together, the
+    # spread is a fraction of it. The bound splits the two: spread < 1.5 min(t). The times move
+    # from run to run (contact forces summed in parallel in the default mode; in the deterministic
+    # mode, which this run uses, with the summation order): five default-mode runs gave 3.3/3.6/4.2, 3.8/3.5/3.8, 3.3/3.5/4.3,
+    # 3.3/3.6/4.6 and 3.3/3.6/3.1 us, one under load 2.8 to 5.0 us; deterministic 4.5/3.6/3.6 us
+    # before b34272e (its candidate-list sort changed the summation order) and 5.3/2.7/3.5 us
+    # after it on the development machine. The first bound, a fixed 2 us, sat inside that
+    # scatter (the 2.2 and 2.6 us spreads), so it failed on the physics it meant to pass.
+    assert max(t1, t2, t3) - min(t1, t2, t3) < 1.5 * min(t1, t2, t3)
     assert len(r.final["profiles"]) == 2 and r.final["profiles"][1][1]["warp"].shape[1] == 2
 
 
