@@ -299,6 +299,12 @@ PLANE_CULL_SLACK = 0.01
 """Fraction added to h_node + h_segment in the plane cull, so that rounding in the cull itself can
 never drop a pair the closest-point test would find touching."""
 
+SQUARELY_BEHIND = 0.7
+"""A node lies squarely behind a projectile face when the vector from its closest point on the face
+to the node makes an angle within acos(0.7) = 46 deg of the inward face normal (the normal of a
+curved fillet quad differs from its diagonals' by a few degrees; beside a convex edge the angle is
+near 90 deg): only then does that face count the node as inside (surface_contact_forces)."""
+
 
 @ti.func
 def may_touch(node, segment):
@@ -575,21 +581,27 @@ def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(
         inv_n, v_n = _predicted_velocity(model, state, i_n, dt)
         inv_s = 0.0
         v_sp = ti.Vector([0.0, 0.0, 0.0])
+        v_now = state.node_vel[i_n]  # the relative velocity the step starts with
         for a in ti.static(range(4)):
             inv_a, v_a = _predicted_velocity(model, state, conn[a], dt)
             inv_s += w[a] * w[a] * inv_a
             v_sp += w[a] * v_a
+            v_now -= w[a] * state.node_vel[conn[a]]
         v_rel = v_n - v_sp
         v_t = v_rel - v_rel.dot(nrm) * nrm
         speed = v_t.norm()
         if speed > 0.0 and inv_n + inv_s > 0.0:
             ft = ti.min(sc.friction * fn, speed / ((inv_n + inv_s) * dt))
             f -= ft * v_t / speed
-            # its work over the step: the force times the mean slip speed, the predicted speed
-            # falling by ft dt (1/m_n + sum w^2/m_a) under it (half the kinetic energy of the
-            # relative motion when it sticks; the earlier estimate, ft times the slip speed before
-            # the step, counted that twice)
-            add_energy(state, "friction_work", ft * dt * (speed - 0.5 * ft * dt * (inv_n + inv_s)))
+            slide = v_t / speed
+            # its work over the step, as the central difference moves the nodes: the force times
+            # the mean of the slip speed the step starts with and the one it ends with (the
+            # predicted speed less ft dt (1/m_n + sum w^2/m_a)); a sticking pair, at rest before
+            # and after, does no work. (Counting from the predicted speed instead took half the
+            # kinetic energy of the relative motion the load would have started, every step of a
+            # stick: the account then grew while nothing slid.)
+            add_energy(state, "friction_work",
+                       0.5 * ft * dt * (v_now.dot(slide) + speed - ft * dt * (inv_n + inv_s)))
     add_contact_force(state, i_n, f)
     for a in ti.static(range(4)):
         add_contact_force(state, conn[a], -w[a] * f)
@@ -622,11 +634,13 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
             best_g = ti.Vector([-1, -1])
             best_w = ti.Matrix.zero(float, 2, 4)
             best_q = ti.Matrix.zero(float, 2, 3)
-            # the nearest face of the solid projectile, with the signed distance (< 0 inside)
+            # the nearest face of the solid projectile, its closest point and face normal, and the
+            # distance to the nearest face the node lies squarely behind (inside_dist, below)
             solid_e = -1
             solid_dist = 1e30
-            solid_signed = 0.0
+            inside_dist = 1e30
             solid_w = ti.Vector([0.0, 0.0, 0.0, 0.0])
+            solid_q = ti.Vector([0.0, 0.0, 0.0])
             solid_n = ti.Vector([0.0, 0.0, 1.0])
             for j in range(sc.candidate_count[i_n]):
                 i_e = sc.candidates[i_n, j]
@@ -653,17 +667,23 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                         is_solid = sc.seg_quad[i_e] < 0
                     if is_solid:
                         face_n = (p2 - p0).cross(p3 - p1).normalized()
-                        outside = (x - q).dot(face_n) >= 0.0
-                        # nearest face; at a shared edge or corner prefer the face that sees the node outside
-                        if dist < solid_dist * (1.0 - 1e-6) or (dist <= solid_dist * (1.0 + 1e-6) and outside
-                                                                and solid_signed < 0.0):
+                        # Inside or outside. A node inside the (convex) projectile has its nearest
+                        # surface point at the foot of a perpendicular from behind a face, so it
+                        # is inside when the nearest such face is as near as the nearest face of
+                        # all. Beside a convex edge a node can lie behind a face's plane while
+                        # outside the body: its closest point on that face is on the edge, at an
+                        # angle. Judged by the nearest face's plane alone, such a node was taken
+                        # for inside and pushed into the projectile by its whole distance (a yarn
+                        # node beside the FSP's rear edge took 1e5 m/s in one step).
+                        along = (x - q).dot(face_n)
+                        if along <= -SQUARELY_BEHIND * dist and dist < inside_dist:
+                            inside_dist = dist
+                        if dist < solid_dist:
                             solid_e = i_e
                             solid_dist = dist
-                            solid_signed = dist if outside else -dist
                             solid_w = w
+                            solid_q = q
                             solid_n = face_n
-                            if dist > 1e-9 * (h_n + sc.reach):
-                                solid_n = (x - q) / dist if outside else (q - x) / dist
                     else:
                         h_s = 0.0
                         for a in ti.static(range(4)):
@@ -709,8 +729,11 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                           i_n >= model.fabric_node_count)
             if ti.static(sc.has_solid):
                 if solid_e >= 0:
-                    depth = h_n - solid_signed
+                    inside = inside_dist <= solid_dist * (1.0 + 1e-4)
+                    depth = h_n + solid_dist if inside else h_n - solid_dist
                     if depth > 0.0:
+                        if solid_dist > 1e-9 * (h_n + sc.reach):  # else on the face: its normal
+                            solid_n = (solid_q - x) / solid_dist if inside else (x - solid_q) / solid_dist
                         _push(model, state, sc, i_n, sc.seg_conn[solid_e], solid_w, depth, solid_n, dt, friction,
                               True)
 
