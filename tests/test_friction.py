@@ -49,6 +49,17 @@ def test_load_below_the_limit_does_not_slide():
     assert slid["slip"] > 0.1 * slid["free"]
 
 
+def test_sticking_contact_dissipates_next_to_nothing():
+    """While it sticks the yarn-yarn law does no frictional work: the pair is at rest before and after
+    each step (the account once grew by half the kinetic energy of the motion the load would start,
+    (F dt)^2 / 2 m per step, 7e-4 of mu N times the unresisted motion here). Sliding, it is mu N
+    times the slip."""
+    r = vf.stick_slip(0.2, 1.0)
+    assert abs(r["friction_work"]) < 1e-6 * 0.2 * 1.0 * r["free"]
+    slid = vf.stick_slip(0.2, 1.0, load_ratio=1.5)
+    assert slid["friction_work"] == pytest.approx(0.2 * 1.0 * slid["slip"], rel=0.01)
+
+
 def test_elastic_stick_law_of_the_analytic_contact_does_not_slide():
     """The fix the yarn-yarn law needs, shown on the law that has it: the same piece and loads on
     the flat nose of a heavy analytic cylinder (contact/analytic.py, a tangential spring k capped

@@ -326,7 +326,8 @@ def stick_slip(mu: float, normal: float, load_ratio: float = 0.5, arch: str = "c
 
     Returns: slip (m), the centre of mass's displacement over the ``hold_steps`` steps after the
     ramp; free (m), F T^2 / (2 M), the unresisted piece's motion from rest over that hold;
-    creep_speed (m/s) measured over the second half of the hold and creep_expected, the law's
+    friction_work (J), the friction account's growth over the hold; creep_speed (m/s) measured
+    over the second half of the hold and creep_expected, the law's
     fixed point F dt / sum m_eff; slip_ramp (m) during the ramp; duration T (s). ``counterface``:
     see :class:`FrictionPair` ('analytic': the elastic-stick law of contact/analytic.py, whose
     expected elastic deflection is about F / sum k, k = s m_i / dt^2).
@@ -338,6 +339,7 @@ def stick_slip(mu: float, normal: float, load_ratio: float = 0.5, arch: str = "c
         pair.step(normal * s, force * s)
     x0 = pair.centre_of_mass_x()
     t0 = float(pair.state.time[None])
+    friction0 = float(pair.state.friction_work[None])
     for _ in range(hold_steps // 2):
         pair.step(normal, force)
     x_half, t_half = pair.centre_of_mass_x(), float(pair.state.time[None])
@@ -346,6 +348,7 @@ def stick_slip(mu: float, normal: float, load_ratio: float = 0.5, arch: str = "c
     x1, t1 = pair.centre_of_mass_x(), float(pair.state.time[None])
     duration = t1 - t0
     return dict(slip=x1 - x0, free=force * duration**2 / (2.0 * pair.mass), slip_ramp=x0,
+                friction_work=float(pair.state.friction_work[None]) - friction0,
                 creep_speed=(x1 - x_half) / (t1 - t_half),
                 creep_expected=force * pair.dt / pair.effective_mass_sum(),
                 stick_deflection=force * pair.dt**2 / (PENALTY_SCALE * pair.effective_mass_sum()),
