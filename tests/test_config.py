@@ -68,6 +68,14 @@ def test_relative_fragment_merges_under_local_keys(tmp_path):
     assert loaded.scene.projectile.material.E_GPa == 210  # fragments nest
 
 
+def test_override_value_may_name_a_fragment():
+    loaded = load_config(None, ["projectile={$ref: projectile/fsp_22, velocity_m_s: 250}"])
+    shot = loaded.scene.projectile
+    assert (shot.shape, shot.caliber, shot.mass_g, shot.velocity_m_s) == ("fsp", ".22", 1.1, 250)
+    assert shot.material.E_GPa == 210  # the fragment's own $ref resolves too
+    assert "unknown fragment" in _problems(overrides=["projectile={$ref: projectile/nope}"])["projectile.$ref"]
+
+
 def test_caliber_spelled_as_yaml_number():
     loaded = load_config(None, ["projectile.caliber=.30"])
     assert loaded.scene.projectile.caliber == ".30"

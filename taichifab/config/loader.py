@@ -4,7 +4,9 @@ A mapping holding ``$ref: NAME`` is replaced by the fragment NAME with the mappi
 merged over it. NAME is a path relative to the file that refers to it (``../x.yaml``) or the name
 of a fragment shipped with the package (``fabric/kevlar_s706``, see ``config/fragments``).
 Overrides ``a.b.c=value`` are applied after the fragments are resolved; the value is read as YAML
-(``300`` a number, ``true`` a bool, ``[1, 2]`` a list) and goes through the same validation.
+(``300`` a number, ``true`` a bool, ``[1, 2]`` a list) and goes through the same validation. A
+mapping given as a value may hold ``$ref`` too (``projectile={$ref: projectile/fsp_22}``; a path
+is then relative to the working directory).
 """
 
 from __future__ import annotations
@@ -177,6 +179,8 @@ def _apply_override(raw: dict, item: str) -> None:
         value = text
     if parts[-1] == "caliber" and isinstance(value, float):
         value = text.strip()  # keep '.30' as written, not 0.3
+    if isinstance(value, (dict, list)):  # --set 'projectile={$ref: projectile/fsp_22, velocity_m_s: 300}'
+        value = _resolve_refs(value, Path.cwd(), trail=tuple(parts))
     node = raw
     for depth, part in enumerate(parts[:-1]):
         child = node.get(part)
