@@ -6,14 +6,14 @@ fidelity: standard
 fidelities:
   quick: {target.size_mm: 16, target.clamp.diameter_mm: 14, target.multiscale.cross_width_mm: 9, target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.6, projectile.velocities_m_s: [400], solver.end_time_us: 20}
   standard: {target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.5}
-  reference: {target.meso.strength_scale: 1.0, target.meso.elements_across: 6, target.meso.elements_per_span: 7, target.element_size_mm: 0.3}
+  reference: {target.meso.elements_across: 6, target.meso.elements_per_span: 7, target.element_size_mm: 0.3}
 target:
   model: multiscale
   plies: 2
   size_mm: 105
   fabric: {$ref: fabric/kevlar_s706}
   clamp: {kind: circular, diameter_mm: 101.6}
-  meso: {elements_across: 2, elements_per_span: 3, strength_scale: 1.40}  # calibrated on yu_single_ply at 2 x 3 (contact.penalty_scale 0.5)
+  meso: {elements_across: 2, elements_per_span: 3, failure: fibre_stress_gauge, strength_scale: 1.05}  # calibrated on yu_single_ply (limit search, 83.0-85.5 m/s), holds at 2 x 3 to 6 x 7: docs/failure.md
 projectile:
   $ref: projectile/fsp_22
   velocity_m_s: 300

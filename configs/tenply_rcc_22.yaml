@@ -6,14 +6,14 @@ fidelity: standard
 fidelities:
   quick: {target.size_mm: 18, target.multiscale.cross_width_mm: 12, target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.6, projectile.velocities_m_s: [550], solver.end_time_us: 20}
   standard: {target.meso.elements_across: 2, target.meso.elements_per_span: 3, target.element_size_mm: 0.5}
-  reference: {target.meso.strength_scale: 1.0, target.meso.elements_across: 6, target.meso.elements_per_span: 7, target.element_size_mm: 0.3}
+  reference: {target.meso.elements_across: 6, target.meso.elements_per_span: 7, target.element_size_mm: 0.3}
 target:
   model: multiscale
   plies: 10
   size_mm: 52
   fabric: {$ref: fabric/kevlar_s706}
   clamp: {kind: four_edges}
-  meso: {elements_across: 2, elements_per_span: 3, strength_scale: 1.40}  # calibrated on yu_single_ply at 2 x 3 (contact.penalty_scale 0.5)
+  meso: {elements_across: 2, elements_per_span: 3, failure: fibre_stress_gauge, strength_scale: 1.05}  # calibrated on yu_single_ply (limit search, 83.0-85.5 m/s), holds at 2 x 3 to 6 x 7: docs/failure.md
 projectile:
   shape: rcc
   caliber: ".22"

@@ -140,6 +140,6 @@ def test_the_scene_key_picks_the_criterion_and_bad_values_are_named():
 
     scene = tiny_scene("target.model=meso", "target.meso.failure=fibre_strain").scene
     assert target_yarn(scene.target).failure == "fibre_strain"
-    assert target_yarn(tiny_scene("target.model=meso").scene.target).failure == "max_principal"  # the default
+    assert target_yarn(tiny_scene("target.model=meso").scene.target).failure == "fibre_stress_gauge"  # the default
     with pytest.raises(ConfigError, match=r"target\.meso\.failure.*max_principal.*fibre_stress.*fibre_strain"):
         load_config(None, ["target.meso.failure=shear"])

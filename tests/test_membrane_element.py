@@ -204,3 +204,12 @@ def test_crimp_toe_and_tension_only_options_stay_conservative():
     disp = np.column_stack([-0.01 * X[:, 0], np.zeros(len(X)), np.zeros(len(X))])
     _, e, _, _, _ = _forces(mesh, disp, material=material)
     assert e == pytest.approx(0.0, abs=1e-15)
+
+
+def test_twist_with_full_integration_is_refused_with_both_keys_named():
+    from taichifab.config import load_config
+    from taichifab.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="hourglass_out_of_plane.*target.meso.formulation"):
+        load_config(None, ["target.model=meso", "target.meso.formulation=full", "solver.hourglass_out_of_plane=twist"])
+    load_config(None, ["target.model=macro", "target.meso.formulation=full", "solver.hourglass_out_of_plane=twist"])

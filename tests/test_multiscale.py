@@ -63,7 +63,8 @@ def test_interface_reflection_matched_and_seed():
 
 
 def test_multiscale_agrees_with_full_meso_on_a_small_scene():
-    # 22 mm circular clamp, 200 m/s: meso 188.2 m/s and 11 broken yarns, multiscale 189.1 m/s and 10
+    # 22 mm circular clamp, 200 m/s, fibre_stress_gauge at strength 1.0: meso 185.8 m/s and 10 broken
+    # yarns, multiscale 186.3 m/s and 10
     common = ["target.size_mm=24", "target.clamp.kind=circular", "target.clamp.diameter_mm=22",
               "projectile.velocity_m_s=200", "solver.end_time_us=40", "target.multiscale.cross_width_mm=9",
               "target.element_size_mm=0.5"]
@@ -73,22 +74,29 @@ def test_multiscale_agrees_with_full_meso_on_a_small_scene():
     assert multi["element_count"] < meso["element_count"]
     assert multi["energy_balance_error"] < 0.02
     assert multi["broken_yarns_per_ply"][0] == pytest.approx(meso["broken_yarns_per_ply"][0], abs=3)
-    # the yarns broke under the projectile, not at the cross boundary (yarn ends on the membrane)
+    # no yarn broke where its end meets the membrane, at the cross boundary (|x| or |y| = 4.5 mm
+    # outside the centre square); under fibre_stress_gauge, which breaks later under the sphere,
+    # some yarns also break at the clamp (r ~ 11 mm), in the full meso model as well
     mesh = runs["multiscale"].setup.mesh
     dead = runs["multiscale"].final["eroded_elements"]
-    assert np.all(np.hypot(*mesh.node_position[mesh.quad_conn[dead]].mean(axis=1)[:, :2].T) < 4e-3)
+    centre = np.abs(mesh.node_position[mesh.quad_conn[dead]].mean(axis=1)[:, :2])
+    along, across = centre.max(axis=1), centre.min(axis=1)
+    at_junction = (along > 4.5e-3) & (np.abs(across - 4.5e-3) < 0.75e-3)
+    assert len(dead) > 0 and not at_junction.any()
+    assert np.any(np.hypot(*centre.T) < 4e-3)  # ... and they broke under the projectile
 
 
 def test_yarn_strength_scale_reaches_the_yarns_only():
     """target.meso.strength_scale (the yarn-level calibration knob) scales the yarns' erosion
-    strength; the membrane corners do not fail at all; the reference fidelity (another mesh) does
-    not inherit the value calibrated at 2 x 3."""
+    strength; the membrane corners do not fail at all; every fidelity uses the one calibrated
+    value (the regularised criterion's limit holds from 2 x 3 to 6 x 7: docs/failure.md)."""
     scene = load_config(shipped_config("yu_single_ply.yaml"), ["fidelity=quick"]).scene
     yarn, membrane = simulator.plan(scene).materials
-    assert scene.target.meso.strength_scale == 1.40
-    assert yarn.strength == pytest.approx(1.40 * scene.target.fabric.yarn_material.strength_GPa * 1e9)
+    assert scene.target.meso.strength_scale == 1.05 and scene.target.meso.failure == "fibre_stress_gauge"
+    assert yarn.strength == pytest.approx(1.05 * scene.target.fabric.yarn_material.strength_GPa * 1e9)
     assert membrane.strength is None and membrane.label == "matched"
-    assert load_config(shipped_config("yu_single_ply.yaml"), ["fidelity=reference"]).scene.target.meso.strength_scale == 1.0
+    reference = load_config(shipped_config("yu_single_ply.yaml"), ["fidelity=reference"]).scene.target.meso
+    assert (reference.elements_across, reference.elements_per_span, reference.strength_scale) == (6, 7, 1.05)
 
 
 @pytest.mark.parametrize("across, per_span, size_mm, membrane_mm", [(2, 3, 24, 0.5), (2, 3, 52, 0.5), (6, 7, 52, 0.3)])

@@ -177,9 +177,11 @@ def test_the_gauge_length_key():
     from taichifab.errors import ConfigError
 
     with pytest.raises(ConfigError, match=r"target\.meso.*failure_gauge_mm is read only by failure 'fibre_stress_gauge'"):
-        meso_scene("target.meso.failure_gauge_mm=1.5")
+        meso_scene("target.meso.failure_gauge_mm=1.5", "target.meso.failure=max_principal")
     target = meso_scene("target.meso.failure_gauge_mm=1.5", "target.meso.failure=fibre_stress_gauge").scene.target
     assert target_yarn(target).gauge_length == pytest.approx(1.5e-3)  # the order of the keys does not matter
+    target = meso_scene("target.meso.failure_gauge_mm=1.5").scene.target  # the default criterion reads it
+    assert target.meso.failure == "fibre_stress_gauge" and target_yarn(target).gauge_length == pytest.approx(1.5e-3)
 
 
 def test_section_alone_with_a_zero_gauge():

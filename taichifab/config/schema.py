@@ -111,10 +111,11 @@ class MesoFidelity(Strict):
     strength_scale: float = Field(
         default=1.0, gt=0, le=10,
         description="multiplies the yarn strength in the erosion criterion: the yarn-level models' "
-                    "calibration knob; element erosion is mesh-sensitive, so a value holds for the "
-                    "elements_across x elements_per_span it was calibrated at, -")
+                    "calibration knob (the shipped scenes: 1.05, calibrated on yu_single_ply under "
+                    "'fibre_stress_gauge', which holds from 2 x 3 to 6 x 7; under the per-element "
+                    "criteria a value holds only for the mesh it was calibrated at), -")
     failure: Literal["max_principal", "fibre_stress", "fibre_strain", "fibre_stress_gauge"] = Field(
-        default="max_principal",
+        default="fibre_stress_gauge",
         description="what erodes a yarn element at the (scaled) yarn strength: the maximum principal "
                     "stress (the source's LS-DYNA criterion; in-plane shear alone can reach it), the "
                     "along-yarn stress only, the along-yarn strain at which a yarn pulled alone "
@@ -341,3 +342,12 @@ class Scene(Strict):
     contact: Contact = Field(default_factory=Contact)
     solver: Solver = Field(default_factory=Solver)
     output: Output = Field(default_factory=Output)
+
+    @model_validator(mode="after")
+    def _twist_needs_one_point_quads(self):
+        if (self.solver.hourglass_out_of_plane == "twist" and self.target.model != "macro"
+                and self.target.meso.formulation == "full"):
+            raise ValueError("solver.hourglass_out_of_plane: twist resists the one-point quad's out-of-plane "
+                             "hourglass mode, and target.meso.formulation: full has none (every quad of the "
+                             "ply is fully integrated); use 'membrane', or target.meso.formulation: one_point")
+        return self
