@@ -92,6 +92,23 @@ def test_the_key_names_scene_velocity_and_arch_not_images(tmp_path):
     assert len({req(120).key(), req(121).key(), req(120, arch="cuda").key()}) == 3
 
 
+def test_the_key_ignores_labels_other_fidelities_and_checks_but_not_physics(tmp_path):
+    """Editing the quick table of a scene, its checks or its name keeps its standard runs."""
+    import yaml
+
+    from conftest import shipped_config
+
+    scene = yaml.safe_load(Path(shipped_config("yu_single_ply.yaml")).read_text())
+    edited = dict(scene, name="renamed", description="other words", checks=[],
+                  fidelities=dict(scene["fidelities"], quick={"target.size_mm": 30}))
+    other = tmp_path / "edited.yaml"
+    other.write_text(yaml.safe_dump(edited))
+    key = lambda path, *sets: RunRequest(str(path), sets, 100.0).key()
+    assert key(shipped_config("yu_single_ply.yaml")) == key(other)
+    assert key(shipped_config("yu_single_ply.yaml"), "fidelity=quick") != key(other, "fidelity=quick")
+    assert key(shipped_config("yu_single_ply.yaml")) != key(other, "target.meso.strength_scale=1.1")
+
+
 def test_executor_runs_caches_and_reruns_another_version(tmp_path, fake):
     store = RunStore(tmp_path)
     ex = LocalExecutor(store, workers=2, threads_per_worker=1)

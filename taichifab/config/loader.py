@@ -43,6 +43,19 @@ class LoadedScene:
     config_hash: str
     source: Optional[Path]
 
+    @property
+    def physics_hash(self) -> str:
+        """16 hex digits naming what the scene simulates: the canonical scene without the keys
+        that cannot change a run (:data:`NOT_PHYSICS`), so editing another fidelity's table, a
+        check or the description leaves the stored runs of this scene valid."""
+        physics = {k: v for k, v in self.scene.model_dump(mode="json").items() if k not in NOT_PHYSICS}
+        return config_hash(yaml.safe_dump(physics, sort_keys=True, default_flow_style=False))
+
+
+NOT_PHYSICS = ("name", "description", "fidelity", "fidelities", "checks")
+"""Scene keys outside the simulation: labels, the fidelity tables (the chosen one is already
+applied to the keys it names) and the expectations of ``taichifab run --check``."""
+
 
 def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -> LoadedScene:
     """Load, resolve, override and validate a scene; ``path=None`` gives the default scene."""

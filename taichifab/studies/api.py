@@ -2,7 +2,7 @@
 
 A *run* is one scene at one impact velocity, run in its own process (Taichi keeps process-global
 state). It is named by :meth:`RunRequest.key`, which hashes the fully resolved scene (every default
-filled in, the velocity included) together with the taichifab version, so a stored result from
+filled in, the velocity included; names, fidelity tables and checks left out) together with the taichifab version, so a stored result from
 another scene or another version is never reused.
 """
 
@@ -34,13 +34,13 @@ class RunRequest:
                                        "projectile.velocities_m_s=null"]
 
     def key(self) -> str:
-        """16 hex digits naming this run: SHA-256 of the resolved scene's config hash, the arch
-        and the taichifab version."""
+        """16 hex digits naming this run: SHA-256 of the resolved scene's physics hash (labels,
+        fidelity tables and checks left out), the arch and the taichifab version."""
         from .. import __version__
         from ..config import load_config
 
         loaded = load_config(self.config, self.run_overrides())
-        text = f"{loaded.config_hash}|{self.arch or loaded.scene.solver.arch}|taichifab {__version__}"
+        text = f"{loaded.physics_hash}|{self.arch or loaded.scene.solver.arch}|taichifab {__version__}"
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
