@@ -42,6 +42,8 @@ def _parser() -> argparse.ArgumentParser:
     lim.add_argument("--out", type=Path, default=None, help="output folder and run store (default: out/limit_<scene>)")
     lim.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                      help="runs at once, = velocities per round (default: cores // 2, at least 1)")
+    lim.add_argument("--threads", type=_positive_int, default=None, metavar="N",
+                     help="CPU threads of each run (default: cores // workers, at least 1)")
     lim.add_argument("--dask", default=None, metavar="ADDRESS|local",
                      help="run on a Dask cluster (scheduler address, or 'local' for a LocalCluster)")
     lim.add_argument("--residual-points", default="3", metavar="N|none|V1,V2",

@@ -33,6 +33,22 @@ def test_workers_must_be_positive(capsys):
     assert "--workers" in capsys.readouterr().err
 
 
+def test_threads_reach_the_executor(tmp_path, monkeypatch, capsys):
+    from taichifab.studies import factory
+
+    seen = {}
+
+    def capture(store, workers, dask=None, threads_per_worker=None, **_):
+        seen.update(workers=workers, threads=threads_per_worker)
+        raise SystemExit(0)  # stop before any run
+
+    monkeypatch.setattr(factory, "make_executor", capture)
+    with pytest.raises(SystemExit):
+        main(["limit", "--workers", "2", "--threads", "1", "--out", str(tmp_path)])
+    assert seen == {"workers": 2, "threads": 1}
+    assert main(["limit", "--threads", "0"]) == 2 and "--threads" in capsys.readouterr().err
+
+
 def test_bracket_from_the_scene_list():
     from taichifab.config import load_config
     from taichifab.studies.cli_limit import parse_bracket

@@ -73,7 +73,7 @@ def limit_command(args) -> int:
     loaded = load_config(args.config, list(args.overrides))  # a bad scene or --set fails here, named
     bracket = parse_bracket(args.bracket, loaded)
     out = args.out or Path("out") / f"limit_{loaded.scene.name}"
-    executor = make_executor(RunStore(out), args.workers, dask=args.dask)
+    executor = make_executor(RunStore(out), args.workers, dask=args.dask, threads_per_worker=args.threads)
     try:
         report = ballistic_limit(args.config, list(args.overrides), executor, tol_m_s=args.tol_m_s,
                                  residual_points=residual, bracket=bracket, progress=not args.quiet,
