@@ -122,11 +122,14 @@ def test_a_store_kept_without_result_files_still_reports(tmp_path):
 
 class ShortRunExecutor(FakeExecutor):
     """Like FakeExecutor, but a stopping run (v <= V_BL) ends undecided (in_contact_at_end, still
-    moving in) unless its end time is at least 4x the scene's: a scene whose end time is too short."""
+    moving in) unless its end time is at least ``factor`` x the scene's: a scene whose end time
+    is too short."""
+
+    factor = 4
 
     def run(self, requests):
         for r, summary in super().run(requests):
-            long_enough = any(o.startswith("solver.end_time_us=") and float(o.split("=")[1]) >= 4 * 150.0
+            long_enough = any(o.startswith("solver.end_time_us=") and float(o.split("=")[1]) >= self.factor * 150.0
                               for o in r.overrides)
             if not summary["perforated"] and not long_enough:
                 summary = dict(summary, outcome="in_contact_at_end", residual_velocity_m_s=0.3 * r.velocity_m_s)
@@ -134,14 +137,18 @@ class ShortRunExecutor(FakeExecutor):
             yield r, summary
 
 
-def test_undecided_runs_are_run_longer_not_counted_as_stops(tmp_path):
+@pytest.mark.parametrize("factor, end_times", [(4, {300, 600}), (8, {300, 600, 1200})])
+def test_undecided_runs_are_run_longer_not_counted_as_stops(tmp_path, factor, end_times):
     ex = ShortRunExecutor(tmp_path)
+    ex.factor = factor
     rep = ballistic_limit(None, [], ex, tol_m_s=2.0, residual_points=0, progress=False, n_boot=50)
     s = rep.search
-    # every stop in the search is a decided one, from a run of 4x the end time (150 us -> 600 us)
+    # every stop in the search is a decided one, from a run of `factor` x the end time (150 us)
     stops = [o for o in s.outcomes if not o.perforated]
     assert stops and all(o.summary["outcome"] == "rebounded" for o in stops)
     assert s.v0_m_s <= V_BL < s.v100_m_s
     extended = [r for r in ex.requests if any(o.startswith("solver.end_time_us=") for o in r.overrides)]
     assert {o for r in extended for o in r.overrides if o.startswith("solver.end_time_us=")} == {
-        "solver.end_time_us=300", "solver.end_time_us=600"}
+        f"solver.end_time_us={t}" for t in end_times}
+
+

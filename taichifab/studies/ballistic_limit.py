@@ -96,10 +96,13 @@ def _residual_args(points) -> tuple[list[float] | None, tuple[float, ...] | None
     return [float(v) for v in points], None
 
 
-UNDECIDED_EXTENSIONS = 2
+UNDECIDED_EXTENSIONS = 3
 """How many times a run that reached its end time still pushing the fabric (outcome
 in_contact_at_end: neither stopped nor through) is run again with its end time doubled before
-the search counts it as not perforated (and the report says so)."""
+the search counts it as not perforated (and the report says so): up to 8x the scene's end time.
+Three, not two: the .22 FSP at 50 m/s on the quick single ply (70 us) pierces the ply at 78 us
+and is then dragged by yarns wrapped over its edge, still at 24.3 m/s at 280 us (4x), and goes
+through at 341 us (docs/failure.md, part 3 near the limit)."""
 
 
 def _evaluator(config, overrides, arch, executor):
