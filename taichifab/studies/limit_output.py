@@ -111,8 +111,13 @@ def plot_limit(report, path: Path) -> Path:
                       f"[{fit.v_bl_ci_m_s[0]:.1f}, {fit.v_bl_ci_m_s[1]:.1f}], p = {fit.p:.2f}"
                       + (f", a = {fit.a:.2f}" if fit.a_free else ""))
     ax.scatter(vi[perf], vr[perf], color="tab:red", zorder=3, s=28, label="perforated")
-    ax.scatter(vi[~perf], np.zeros((~perf).sum()), color="k", marker="x", zorder=3, s=34,
+    undecided = np.array([o.summary.get("outcome") == "in_contact_at_end" for o in s.outcomes], dtype=bool)
+    stopped = ~perf & ~undecided
+    ax.scatter(vi[stopped], np.zeros(stopped.sum()), color="k", marker="x", zorder=3, s=34,
                label="stopped (residual shown as 0)")
+    if undecided.any():  # counted as not perforated, but still moving in at the end: shown at that speed
+        ax.scatter(vi[undecided], vr[undecided], facecolors="none", edgecolors="k", marker="o", zorder=3, s=34,
+                   label="undecided at the end time (counted\nnot perforated; its speed then)")
     for v, name, colour, side in ((s.v0_m_s, "V0", "0.3", "right"), (s.v100_m_s, "V100", "tab:red", "left")):
         if v is not None:  # V0's label left of its line, V100's right of it: they may be close
             ax.axvline(v, color=colour, lw=0.9, ls="--")
