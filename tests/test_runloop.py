@@ -46,6 +46,12 @@ def test_perforation_time_per_ply_counts_from_the_first_contact():
     assert times[0] == pytest.approx(3e-6) and np.isnan(times[1])
     assert all(np.isnan(perforation_times(time, np.zeros(6), ahead)))
 
+    # a projectile that stopped and turns back has nothing ahead because it leaves the fabric
+    v = np.array([100.0, 90.0, 50.0, -1.0, 20.0, 10.0])
+    back = perforation_times(time, contact, ahead, v)
+    assert back[0] == pytest.approx(4e-6) and np.isnan(back[1])
+    assert np.isnan(perforation_times(time, contact, ahead, np.array([100.0, 90.0, 50.0, -1.0, -2.0, -3.0]))[0])
+
 
 def test_the_tracker_defaults_are_the_named_thresholds():
     assert OutcomeTracker().window == CONTACT_FREE_WINDOW_S == 2.0e-6

@@ -199,18 +199,26 @@ class Clearance:
         self._components_alive = n_alive
 
 
-def perforation_times(time_s: np.ndarray, contact_nodes: np.ndarray, ahead_per_ply: np.ndarray) -> list[float]:
+def perforation_times(time_s: np.ndarray, contact_nodes: np.ndarray, ahead_per_ply: np.ndarray,
+                      velocity_along: np.ndarray | None = None) -> list[float]:
     """Perforation time of each ply, s (NaN: not perforated): the first output sample from the
-    first contact on at which no load path of the ply lies ahead of the nose.
+    first contact on at which no load path of the ply lies ahead of the nose while the
+    projectile still moves into the target.
 
     time_s (n,) s; contact_nodes (n,) contacts since the previous sample; ahead_per_ply (n, plies)
-    :meth:`Clearance.measure`'s ahead counts (0 where nothing was in the way at all).
+    :meth:`Clearance.measure`'s ahead counts (0 where nothing was in the way at all);
+    velocity_along (n,) m/s, the projectile's velocity along its initial direction (None: not
+    checked). A projectile that has stopped or turned back has nothing ahead of its nose because
+    it moves away from the fabric, not because it went through: such samples do not count (the
+    .22 FSP stopped by `rabb_2ply` at 180 m/s had its second ply "pierced" at 138 us, as it
+    turned).
     """
     touched = contact_nodes > 0
     first_touch = int(np.argmax(touched)) if touched.any() else len(time_s)
+    moving_in = np.ones(len(time_s), dtype=bool) if velocity_along is None else np.asarray(velocity_along) > 0.0
     times = []
     for k in range(ahead_per_ply.shape[1]):
-        clear = np.flatnonzero(ahead_per_ply[first_touch:, k] == 0)
+        clear = np.flatnonzero((ahead_per_ply[first_touch:, k] == 0) & moving_in[first_touch:])
         times.append(float(time_s[first_touch + clear[0]]) if clear.size else float("nan"))
     return times
 

@@ -163,6 +163,12 @@ def peak_deflection(history: History) -> float:
     return float(np.max(w[:end]))
 
 
+def _velocity_along(history: History, initial_velocity) -> np.ndarray:
+    """The projectile's velocity along its initial direction at each sample, m/s."""
+    v0 = np.asarray(initial_velocity, dtype=float)
+    return np.asarray(history.array("velocity_m_s"), dtype=float) @ (v0 / max(float(np.linalg.norm(v0)), 1e-300))
+
+
 def summarise(setup, scene, model, state, arch: str, history: History, tracker: OutcomeTracker,
               dmg: Damage, wall_time_s: float) -> Summary:
     """The :class:`Summary` of a finished run (tracker decided)."""
@@ -188,7 +194,8 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         node_count=int(m.node_count),
         max_deflection_m=peak_deflection(history),
         perforation_time_per_ply_s=perforation_times(history.array("time_s"), history.array("projectile_contacts"),
-                                                     history.array("ahead_per_ply")),
+                                                     history.array("ahead_per_ply"),
+                                                     _velocity_along(history, setup.projectile_velocity)),
         energy_per_ply_J=[float(sum(history[f"energy/ply_{k + 1}/{part}"][-1]
                                     for part in ("kinetic_J", "internal_J", "hourglass_J")))
                           for k in range(history.ply_count)],
