@@ -2,8 +2,8 @@
 
 A *run* is one scene at one impact velocity, run in its own process (Taichi keeps process-global
 state). It is named by :meth:`RunRequest.key`, which hashes the fully resolved scene (every default
-filled in, the velocity included; names, fidelity tables and checks left out) together with the taichifab version, so a stored result from
-another scene or another version is never reused.
+filled in, the velocity included; names, fidelity tables and checks left out) together with the
+taichifab version, so a stored result from another scene or another version is never reused.
 """
 
 from __future__ import annotations
