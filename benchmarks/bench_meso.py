@@ -68,7 +68,7 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
                                                      shape.half_length, shape.fillet, 0.2, 0.1))) if contact else None,
         "integration": lambda: (update_nodes(model, state, False, True, False, True, False, True, 0),
                                 advance_clock(model, state, False, True, shape.mass, model.projectile_part, 0),
-                                track_travel(model, state, sc)),
+                                track_travel(model, state, sc, True)),
     }
     phases = {k: v for k, v in phases.items() if v is not None}
     build()

@@ -15,9 +15,25 @@ gathers, level by level, the segments of the 27 cells around it whose centroid i
 into a fixed-capacity candidate list (overflow is flagged and stops the run with the knob to
 raise). One grid sized for the largest segment made every yarn node scan 2.8x (rabb_2ply) to
 4.6x (plies_10) the bucket entries (benchmarks/bench_broad_phase.py); the candidates are the same
-set either way (tests/test_broad_phase.py, against brute force). The lists are rebuilt when any
-node has moved more than half the search margin since the last build, so no contact can be
-missed between builds.
+set either way (tests/test_broad_phase.py, against brute force).
+
+When a list is rebuilt (per node; track_travel holds the rule). A node's list, built at t_i,
+holds every segment whose centre lay within seg_bound + h_node + margin of the node, so it
+misses no contact while the node's own travel since t_i, d_i, plus the travel of every segment
+that can reach it stays within the margin. The segments' side is bounded per region: each step,
+every live segment's step travel (its corners' largest) goes into the cell of its centre on a
+coarse (x, y) grid (cell >= the largest reach seg_bound + h_max + margin; z is ignored and
+positions off the grid are clamped onto it, both only widen the bound), each cell takes the
+largest of its 3 x 3 neighbours, and a node adds that figure at the cell it was built in to its
+bound B_i. A segment that reaches the node either stayed in those nine cells, and its travel is
+in B_i, or came from outside them, and then travelled at least one cell, more than the margin,
+inside them, which B_i counts too. So the node's list is rebuilt once d_i + B_i passes the
+margin (ROUND_OFF_FRACTION of it), and only that node's: the far field, where nothing moves
+yet, keeps its lists while the fabric under the projectile, whose first-struck nodes leave at
+about twice its speed, is rebuilt every few steps. The segment hash is rebuilt at each build
+(cheap next to the gathering); a build gathers only the stale nodes. ``per_node_validity=False``
+gives the rule before, every list rebuilt once any node moved half the margin, and the same
+contacts: in the deterministic mode the two step to the same bits (tests/test_rebuild_rule.py).
 
 Narrow phase: closest point of the node on the segment (two triangles), overlap
 delta = h_node + h_segment(p) - |x - p| with the contact half thicknesses; force k delta along
@@ -62,6 +78,18 @@ LEVEL_RATIO = 1.1
 
 EMPTY_BOX = 1 << 30
 """Cell index beyond any occupied one: an empty level's box is (EMPTY_BOX, -EMPTY_BOX)."""
+
+ROUND_OFF_FRACTION = 0.99
+"""A node's list is stale once d_i + B_i passes this fraction of the margin: travel summed from
+f32 steps is short of the true path by round-off, and 1 % of the margin covers that many times."""
+
+REBUILD_ALONG_FRACTION = 0.5
+"""A build gathers, besides the stale lists, every list whose d_i + B_i passed this fraction of
+the margin (gather_candidates)."""
+
+MAX_TRAVEL_CELLS = 2048
+"""Most cells along a side of the travel grid (track_travel); a larger box gets larger cells (a
+looser bound, still sound)."""
 
 CELL_SLACK = 1.001
 """Cell size over the level's largest reach, so that rounding in floor(x / cell) can never put a
@@ -124,11 +152,19 @@ class SurfaceContact:
     box of each level's occupied cells at the build (a node two cells or more outside skips the
     level);
     candidates (N, capacity) segment ids, candidate_count (N,);
-    disp_at_build (N, 3) displacement at the last build, m; travel (scalar) largest node
-    motion since the build, m; overflow (scalar) 1 when a candidate list was full;
+    disp_at_build (N, 3) displacement at the node's last build, m; stale (N,) 1 when the node's
+    list is rebuilt at the next build; bound (N,) B_i, the travel bound of the segments around the
+    node since its build, m; build_cell (N,) the travel-grid cell it was built in; disp_prev
+    (N, 3) displacement at the last check, node_step (N,) the last step's travel, m;
+    travel_cell m, travel_origin (2,) m, travel_shape (gx, gy): the travel grid; cell_travel and
+    cell_reach (gx * gy,) the step's largest segment travel per cell and over its 3 x 3
+    neighbours, m; travel (scalar) largest node motion since its own build, m; overflow (scalar)
+    1 when a candidate list was full; gathered (scalar, i64) node lists built so far;
     max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset.
-    rebuild (scalar) 1 when the next step rebuilds, set by track_travel (the one rule); build_count
-    (scalar) builds so far. device_decision: the build kernels are launched every step and idle
+    per_node_validity: the rule of the module docstring (False: every list, once any node moved
+    half the margin).
+    rebuild (scalar) 1 when the next step builds (a list is stale), set by track_travel (the one
+    rule); build_count (scalar) builds so far. device_decision: the build kernels are launched every step and idle
     unless rebuild is set: the default on cuda, so the step loop reads nothing back; on the CPU
     the host reads rebuild once a step and launches the build only when it is due
     (tests/test_rebuild_decision.py: the same bits). max_levels: size levels of the broad phase
@@ -137,7 +173,7 @@ class SurfaceContact:
 
     def __init__(self, model, identity: ContactIdentity, capacity: int | None, penalty_scale: float,
                  friction: float, margin: float | None = None, device_decision: bool | None = None,
-                 max_levels: int = SIZE_LEVELS):
+                 max_levels: int = SIZE_LEVELS, per_node_validity: bool = True):
         from .. import backend
 
         if not 1 <= max_levels <= MAX_SIZE_LEVELS:
@@ -226,6 +262,17 @@ class SurfaceContact:
         self.candidates = ti.field(ti.i32, shape=(n, self.capacity))
         self.candidate_count = ti.field(ti.i32, shape=n)
         self.disp_at_build = ti.Vector.field(3, backend.real, shape=n)
+        self.per_node_validity = bool(per_node_validity)
+        self.stale = ti.field(ti.i32, shape=n)
+        self.stale.fill(1)  # the first build gathers every node
+        self.bound = ti.field(backend.real, shape=n)
+        self.build_cell = ti.field(ti.i32, shape=n)
+        self.disp_prev = ti.Vector.field(3, backend.real, shape=n)
+        self.node_step = ti.field(backend.real, shape=n)
+        self._travel_grid(model.node_ref_np, max(self.level_cells))
+        self.cell_travel = ti.field(backend.real, shape=self.travel_cells)
+        self.cell_reach = ti.field(backend.real, shape=self.travel_cells)
+        self.gathered = ti.field(ti.i64, shape=())
         self.travel = ti.field(backend.real, shape=())
         self.overflow = ti.field(ti.i32, shape=())
         self.max_overlap_ratio = ti.field(ti.f64, shape=())
@@ -240,6 +287,19 @@ class SurfaceContact:
         self.rebuild[None] = 1
 
     kind = "single_surface"
+
+    def _travel_grid(self, reference: np.ndarray, reach: float) -> None:
+        """The (x, y) grid of track_travel over the reference box of every node (m), two cells
+        beyond it, cells of at least ``reach`` m (the largest segment's bound, h_max and margin),
+        at most MAX_TRAVEL_CELLS a side."""
+        lo = reference[:, :2].min(axis=0) - 2.0 * reach if len(reference) else np.zeros(2)
+        hi = reference[:, :2].max(axis=0) + 2.0 * reach if len(reference) else np.zeros(2)
+        cell = max(float(reach), float((hi - lo).max()) / MAX_TRAVEL_CELLS, 1e-9)
+        shape = np.maximum(np.ceil((hi - lo) / cell).astype(int), 1)
+        self.travel_cell = cell
+        self.travel_origin = tuple(float(v) for v in lo)
+        self.travel_shape = (int(shape[0]), int(shape[1]))
+        self.travel_cells = int(shape[0] * shape[1])
 
     def forces(self, model, state, features, launches) -> None:
         """Rebuild the broad phase when nodes moved half its margin, then the node-to-segment
@@ -256,8 +316,8 @@ class SurfaceContact:
         launches["surface_contact_forces"] += 1
 
     def after_update(self, model, state, features, launches) -> None:
-        """The largest node travel since the last build (decides the next rebuild)."""
-        track_travel(model, state, self)
+        """Which lists the step made stale (decides the next build)."""
+        track_travel(model, state, self, features.has_erosion)
 
     @staticmethod
     def kernels() -> dict:
@@ -268,9 +328,14 @@ class SurfaceContact:
         """Broad-phase builds so far (a device read)."""
         return int(self.build_count[None])
 
+    @property
+    def lists_built(self) -> int:
+        """Node candidate lists gathered so far, over every build (a device read)."""
+        return int(self.gathered[None])
+
     def needs_rebuild(self) -> bool:
-        """Host decision (CPU): the flag track_travel set (the first step, or a node moved half the
-        margin since the last build), read once a step."""
+        """Host decision (CPU): the flag track_travel set (the first step, or a stale list), read
+        once a step."""
         return bool(self.rebuild[None])
 
 
@@ -420,14 +485,25 @@ def fill_buckets(model: ti.template(), state: ti.template(), sc: ti.template(), 
 @ti.kernel
 def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.template(), erosion: ti.template(),
                       guarded: ti.template(), ordered: ti.template()):
-    """Candidate segments of every live free node; remember the displacement at the build.
-    ordered (the deterministic mode): each list sorted by segment id, so which of two equally near
-    segments a node takes depends on the segments, not on the grid or the order threads filled it."""
+    """Candidate segments of every stale live free node; remember its displacement and travel
+    cell at the build and zero its bound (track_travel). ordered (the deterministic mode): each
+    list sorted by segment id, so which of two equally near segments a node takes depends on the
+    segments, not on the grid or the order threads filled it."""
     margin = sc.margin
     for i_n in range(model.node_count):
-        if _due(sc, guarded):
+        # a build also gathers the lists that would soon go stale (past REBUILD_ALONG_FRACTION of
+        # the margin): lists of one region then go stale together, and builds stay as rare as
+        # under the rule before, instead of one for each node that crosses the margin
+        along = ((state.node_disp[i_n] - sc.disp_at_build[i_n]).norm() + sc.bound[i_n]
+                 > REBUILD_ALONG_FRACTION * sc.margin)
+        if _due(sc, guarded) and (sc.stale[i_n] != 0 or along):
             count = 0
+            sc.stale[i_n] = 0
             sc.disp_at_build[i_n] = state.node_disp[i_n]
+            sc.disp_prev[i_n] = state.node_disp[i_n]  # a no-op after the first build
+            sc.bound[i_n] = 0.0
+            sc.build_cell[i_n] = _travel_cell(sc, _position(model, state, i_n))
+            ti.atomic_add(sc.gathered[None], 1)
             live = model.node_boundary[i_n] != BoundaryKind.FIXED
             if ti.static(erosion):
                 live = live and state.node_alive[i_n] != 0
@@ -476,7 +552,6 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
                     sc.candidates[i_n, j + 1] = item
             sc.candidate_count[i_n] = count
     if _due(sc, guarded):
-        sc.travel[None] = 0.0
         sc.build_count[None] += 1
         sc.rebuild[None] = 0
 
@@ -735,11 +810,66 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                               True)
 
 
+@ti.func
+def _travel_cell(sc, x):
+    """The travel-grid cell (flat index) of a position x, m, clamped onto the grid."""
+    ix = ti.min(ti.max(ti.floor((x[0] - sc.travel_origin[0]) / sc.travel_cell, ti.i32), 0), sc.travel_shape[0] - 1)
+    iy = ti.min(ti.max(ti.floor((x[1] - sc.travel_origin[1]) / sc.travel_cell, ti.i32), 0), sc.travel_shape[1] - 1)
+    return iy * sc.travel_shape[0] + ix
+
+
 @ti.kernel
-def track_travel(model: ti.template(), state: ti.template(), sc: ti.template()):
-    """Largest node motion since the last candidate build, m, and the one rebuild rule: the next
-    step rebuilds once a node moved half the margin (read by the host or by the build kernels)."""
+def track_travel(model: ti.template(), state: ti.template(), sc: ti.template(), erosion: ti.template()):
+    """After a step: which candidate lists it made stale (the one rebuild rule, module docstring),
+    and sc.rebuild when any did. Per node: its step travel and its travel since its own build d_i,
+    m; per live segment: its step travel (its corners' largest) into the travel cell of its centre;
+    per cell: the largest over its 3 x 3 neighbours; per live free node: that figure at its build
+    cell added to its bound B_i, stale once d_i + B_i > ROUND_OFF_FRACTION x margin.
+    Without per_node_validity: every list once any node moved half the margin (the rule before)."""
+    gx, gy = ti.static(sc.travel_shape[0], sc.travel_shape[1])
+    sc.travel[None] = 0.0
     for i_n in range(model.node_count):
-        ti.atomic_max(sc.travel[None], (state.node_disp[i_n] - sc.disp_at_build[i_n]).norm())
-    if sc.travel[None] > 0.5 * sc.margin:
-        sc.rebuild[None] = 1
+        u = state.node_disp[i_n]
+        sc.node_step[i_n] = (u - sc.disp_prev[i_n]).norm()
+        sc.disp_prev[i_n] = u
+    for c in range(sc.travel_cells):
+        sc.cell_travel[c] = 0.0
+    for i_s in range(sc.segment_count):
+        if ti.static(sc.per_node_validity):
+            if _segment_alive(state, sc, i_s):
+                conn = sc.seg_conn[i_s]
+                step = ti.max(sc.node_step[conn[0]], sc.node_step[conn[1]], sc.node_step[conn[2]],
+                              sc.node_step[conn[3]])
+                centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
+                                 + _position(model, state, conn[2]) + _position(model, state, conn[3]))
+                ti.atomic_max(sc.cell_travel[_travel_cell(sc, centre)], step)
+    for c in range(sc.travel_cells):
+        if ti.static(sc.per_node_validity):
+            ix = c % gx
+            iy = c // gx
+            reach = 0.0
+            for d in ti.static(range(9)):
+                jx = ix + d % 3 - 1
+                jy = iy + d // 3 - 1
+                if 0 <= jx < gx and 0 <= jy < gy:
+                    reach = ti.max(reach, sc.cell_travel[jy * gx + jx])
+            sc.cell_reach[c] = reach
+    for i_n in range(model.node_count):
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED
+        if ti.static(erosion):
+            live = live and state.node_alive[i_n] != 0
+        if live:
+            d = (state.node_disp[i_n] - sc.disp_at_build[i_n]).norm()
+            ti.atomic_max(sc.travel[None], d)
+            if ti.static(sc.per_node_validity):
+                sc.bound[i_n] += sc.cell_reach[sc.build_cell[i_n]]
+                if d + sc.bound[i_n] > ROUND_OFF_FRACTION * sc.margin:
+                    sc.stale[i_n] = 1
+                    sc.rebuild[None] = 1
+    if ti.static(not sc.per_node_validity):
+        if sc.travel[None] > 0.5 * sc.margin:
+            sc.rebuild[None] = 1
+    for i_n in range(model.node_count):
+        if ti.static(not sc.per_node_validity):
+            if sc.rebuild[None] != 0:
+                sc.stale[i_n] = 1
