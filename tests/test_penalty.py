@@ -78,11 +78,6 @@ def _yu_study(velocity: float) -> list:
     return _YU[velocity]
 
 
-def _not_converged(reason: str):
-    return pytest.mark.xfail(strict=True, reason="open finding, the default penalty is not converged: " + reason
-                             + " (docs/verification.md, section 2d)")
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("velocity", [200.0, 100.0])
 def test_single_ply_penalty_study_is_valid(velocity):
@@ -97,8 +92,9 @@ def test_single_ply_penalty_study_is_valid(velocity):
 @pytest.mark.slow
 @pytest.mark.parametrize("velocity, quantity", [
     (200.0, "velocity"),
-    pytest.param(200.0, "deflection", marks=_not_converged(
-        "w at the first erosion changes 6.2 % from s = 0.5 to the stiffest rung (effective s = 2)")),
+    # was a strict xfail under max_principal (w moved 6.2 %); under fibre_stress_gauge it moves
+    # 0.09-1.4 % (docs/verification.md, section 2d)
+    (200.0, "deflection"),
     (100.0, "velocity"),
     (100.0, "deflection"),
 ])

@@ -49,7 +49,10 @@ class Summary:
     (:func:`peak_deflection`); perforation_time_per_ply_s s (NaN: not perforated);
     energy_per_ply_J the kinetic + internal + hourglass energy each ply holds at the last sample,
     J (impact side first); eroded_energy_J, friction_energy_J the whole model's eroded-element
-    and frictional energy at the last sample, J (a study's report needs no result.h5 for them).
+    and frictional energy at the last sample, J (a study's report needs no result.h5 for them);
+    contact_builds the single-surface contact's broad-phase builds, contact_lists_per_node the
+    candidate lists it gathered over the run per node (0 and 0.0 without self-contact): what the
+    contact's per-node rebuild rule saved, next to steps.
     """
 
     impact_velocity_m_s: float
@@ -75,6 +78,8 @@ class Summary:
     energy_per_ply_J: list
     eroded_energy_J: float
     friction_energy_J: float
+    contact_builds: int = 0
+    contact_lists_per_node: float = 0.0
 
 
 @dataclass
@@ -170,8 +175,9 @@ def _velocity_along(history: History, initial_velocity) -> np.ndarray:
 
 
 def summarise(setup, scene, model, state, arch: str, history: History, tracker: OutcomeTracker,
-              dmg: Damage, wall_time_s: float) -> Summary:
-    """The :class:`Summary` of a finished run (tracker decided)."""
+              dmg: Damage, wall_time_s: float, surface=None) -> Summary:
+    """The :class:`Summary` of a finished run (tracker decided); surface: the
+    contact.surface.SurfaceContact, if any."""
     m = model
     return Summary(
         impact_velocity_m_s=float(np.linalg.norm(setup.projectile_velocity)),
@@ -201,6 +207,8 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
                           for k in range(history.ply_count)],
         eroded_energy_J=float(history["energy/eroded_J"][-1]),
         friction_energy_J=float(history["energy/friction_J"][-1]),
+        contact_builds=surface.builds if surface is not None else 0,
+        contact_lists_per_node=surface.lists_built / max(m.node_count, 1) if surface is not None else 0.0,
     )
 
 

@@ -23,6 +23,7 @@ class Runner:
         from ..integrator import Integrator
 
         self.model, self.state, self.setup, self.scene, self.arch = model, state, setup, scene, arch
+        self.surface = surface
         sv = setup.solver  # build.settings.SolverSettings, SI units
         self.integrator = Integrator(model, state, surface)
         self.stepper = Stepper(self.integrator, state, sv.end_time, sv.output_interval)
@@ -72,7 +73,7 @@ class Runner:
         m, s = self.model, self.state
         dmg = results.damage(m, s)
         summary = results.summarise(self.setup, self.scene, m, s, self.arch, self.history, self.tracker, dmg,
-                                    wall_time_s)
+                                    wall_time_s, self.surface)
         final = results.final_record(m, s, dmg, self.profiles.taken, self.peak.record())
         return results.RunResult(loaded, self.setup, self.history, final, results.summary_dict(summary),
                                  results.run_notes(self.tracker, self.scene, m, s),
