@@ -35,7 +35,11 @@ about twice its speed, is rebuilt every few steps. The segment hash is rebuilt a
 gives the rule before, every list rebuilt once any node moved half the margin, and the same
 contacts: in the deterministic mode the two step to the same bits (tests/test_rebuild_rule.py).
 
-Narrow phase: closest point of the node on the segment (two triangles), overlap
+Narrow phase: a node whose list holds nothing it can touch yet is skipped: at its build the
+list's gap (_list_gap: the least closest distance less the thicknesses) is kept, and while the
+node's d_i + B_i stays below it no segment can have closed it. Early in an impact 0.2 % of
+rabb_2ply's nodes touch a segment; the skip takes the narrow phase from 103 to 41 ms a step there
+(one thread, profiler). Otherwise: closest point of the node on the segment (two triangles), overlap
 delta = h_node + h_segment(p) - |x - p| with the contact half thicknesses; force k delta along
 (x - p)/|x - p|, k = s m_eff / dt^2 with m_eff the reduced mass of node and segment point
 (soft-constraint stiffness that never lowers the time step). The segment nodes take the
@@ -273,6 +277,7 @@ class SurfaceContact:
         self.cell_travel = ti.field(backend.real, shape=self.travel_cells)
         self.cell_reach = ti.field(backend.real, shape=self.travel_cells)
         self.gathered = ti.field(ti.i64, shape=())
+        self.gap = ti.field(backend.real, shape=n)
         self.travel = ti.field(backend.real, shape=())
         self.overflow = ti.field(ti.i32, shape=())
         self.max_overlap_ratio = ti.field(ti.f64, shape=())
@@ -542,6 +547,11 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
                                             count += 1
                                         else:
                                             sc.overflow[None] = 1
+            if ti.static(sc.per_node_validity):
+                gap = 0.0
+                if live:
+                    gap = _list_gap(model, state, sc, i_n, count)
+                sc.gap[i_n] = gap
             if ti.static(ordered):
                 for k in range(1, count):  # insertion sort: a few tens of candidates
                     item = sc.candidates[i_n, k]
@@ -696,6 +706,12 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
         live = model.node_boundary[i_n] != BoundaryKind.FIXED
         if ti.static(erosion):
             live = live and state.node_alive[i_n] != 0
+        if ti.static(sc.per_node_validity):
+            # nothing on the list can touch the node yet (_list_gap): most of the fabric, most
+            # of the time (0.2 % of rabb_2ply's nodes touch a segment early in the impact)
+            if live and sc.candidate_count[i_n] > 0:
+                moved = (state.node_disp[i_n] - sc.disp_at_build[i_n]).norm() + sc.bound[i_n]
+                live = moved >= sc.gap[i_n]
         if live and sc.candidate_count[i_n] > 0:
             x = _position(model, state, i_n)
             h_n = model.node_half_thickness[i_n]
@@ -808,6 +824,37 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                             solid_n = (solid_q - x) / solid_dist if inside else (x - solid_q) / solid_dist
                         _push(model, state, sc, i_n, sc.seg_conn[solid_e], solid_w, depth, solid_n, dt, friction,
                               True)
+
+
+@ti.func
+def _list_gap(model, state, sc, i_n, count):
+    """How far node i_n and the segments of its new list must move, relative to each other, before
+    any of them can touch it, m: the least over the list of (closest distance - h_node - the
+    segment's largest corner half thickness), for a projectile face (closest distance - h_node),
+    and 0 for a face the node may be inside of (squarely behind it); at most the margin (a segment
+    off the list is at least that far). The closest distance to a quad's two triangles moves by at
+    most the node's travel plus the corners' largest travel, so while d_i + B_i stays below the
+    gap the node touches nothing and the narrow phase skips it (surface_contact_forces)."""
+    x = _position(model, state, i_n)
+    h_n = model.node_half_thickness[i_n]
+    gap = sc.margin
+    for j in range(count):
+        i_e = sc.candidates[i_n, j]
+        conn = sc.seg_conn[i_e]
+        p0 = _position(model, state, conn[0])
+        p1 = _position(model, state, conn[1])
+        p2 = _position(model, state, conn[2])
+        p3 = _position(model, state, conn[3])
+        w, q = closest_on_quad(x, p0, p1, p2, p3)
+        dist = (x - q).norm()
+        g = dist - h_n - sc.seg_thickness[i_e]
+        if sc.seg_quad[i_e] < 0:  # a solid face: no thickness, and the node may be inside
+            g = dist - h_n
+            face_n = (p2 - p0).cross(p3 - p1).normalized()
+            if (x - q).dot(face_n) <= -SQUARELY_BEHIND * dist:
+                g = 0.0
+        gap = ti.min(gap, g)
+    return gap
 
 
 @ti.func
