@@ -361,6 +361,13 @@ def _position(model, state, i_n):
     return state.node_pos[i_n]  # x = X + u, kept by the integrator for the contact kernels
 
 
+@ti.func
+def _corners(model, state, conn):
+    """The current positions of a segment's four corners (conn: their node ids), m."""
+    return (_position(model, state, conn[0]), _position(model, state, conn[1]), _position(model, state, conn[2]),
+            _position(model, state, conn[3]))
+
+
 _touch_rule = ti.func(touch_rule)
 
 DEAD_CENTRE_M = 1.0e15
@@ -448,10 +455,7 @@ def segment_centres(model: ti.template(), state: ti.template(), sc: ti.template(
         plane_reach = DEAD_CENTRE_M
         if _segment_alive(state, sc, i_s):
             conn = sc.seg_conn[i_s]
-            x0 = _position(model, state, conn[0])
-            x1 = _position(model, state, conn[1])
-            x2 = _position(model, state, conn[2])
-            x3 = _position(model, state, conn[3])
+            x0, x1, x2, x3 = _corners(model, state, conn)
             centre = 0.25 * (x0 + x1 + x2 + x3)
             big_n = (x2 - x0).cross(x3 - x1)
             length = big_n.norm()
@@ -744,10 +748,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                             < plane[3] + (1.0 + PLANE_CULL_SLACK) * h_n)
                 if near:
                     conn = sc.seg_conn[i_e]
-                    p0 = _position(model, state, conn[0])
-                    p1 = _position(model, state, conn[1])
-                    p2 = _position(model, state, conn[2])
-                    p3 = _position(model, state, conn[3])
+                    p0, p1, p2, p3 = _corners(model, state, conn)
                     w, q = closest_on_quad(x, p0, p1, p2, p3)
                     dist = (x - q).norm()
                     is_solid = False
@@ -840,11 +841,7 @@ def _list_gap(model, state, sc, i_n, count):
     gap = sc.margin
     for j in range(count):
         i_e = sc.candidates[i_n, j]
-        conn = sc.seg_conn[i_e]
-        p0 = _position(model, state, conn[0])
-        p1 = _position(model, state, conn[1])
-        p2 = _position(model, state, conn[2])
-        p3 = _position(model, state, conn[3])
+        p0, p1, p2, p3 = _corners(model, state, sc.seg_conn[i_e])
         w, q = closest_on_quad(x, p0, p1, p2, p3)
         dist = (x - q).norm()
         g = dist - h_n - sc.seg_thickness[i_e]
@@ -887,9 +884,8 @@ def track_travel(model: ti.template(), state: ti.template(), sc: ti.template(), 
                 conn = sc.seg_conn[i_s]
                 step = ti.max(sc.node_step[conn[0]], sc.node_step[conn[1]], sc.node_step[conn[2]],
                               sc.node_step[conn[3]])
-                centre = 0.25 * (_position(model, state, conn[0]) + _position(model, state, conn[1])
-                                 + _position(model, state, conn[2]) + _position(model, state, conn[3]))
-                ti.atomic_max(sc.cell_travel[_travel_cell(sc, centre)], step)
+                x0, x1, x2, x3 = _corners(model, state, conn)
+                ti.atomic_max(sc.cell_travel[_travel_cell(sc, 0.25 * (x0 + x1 + x2 + x3))], step)
     for c in range(sc.travel_cells):
         if ti.static(sc.per_node_validity):
             ix = c % gx
