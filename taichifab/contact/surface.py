@@ -503,9 +503,11 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
         # a build also gathers the lists that would soon go stale (past REBUILD_ALONG_FRACTION of
         # the margin): lists of one region then go stale together, and builds stay as rare as
         # under the rule before, instead of one for each node that crosses the margin
-        along = ((state.node_disp[i_n] - sc.disp_at_build[i_n]).norm() + sc.bound[i_n]
-                 > REBUILD_ALONG_FRACTION * sc.margin)
-        if _due(sc, guarded) and (sc.stale[i_n] != 0 or along):
+        due = False
+        if _due(sc, guarded):
+            due = sc.stale[i_n] != 0 or ((state.node_disp[i_n] - sc.disp_at_build[i_n]).norm() + sc.bound[i_n]
+                                         > REBUILD_ALONG_FRACTION * sc.margin)
+        if due:
             count = 0
             sc.stale[i_n] = 0
             sc.disp_at_build[i_n] = state.node_disp[i_n]
