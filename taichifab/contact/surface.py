@@ -278,6 +278,7 @@ class SurfaceContact:
         self.cell_reach = ti.field(backend.real, shape=self.travel_cells)
         self.gathered = ti.field(ti.i64, shape=())
         self.gap = ti.field(backend.real, shape=n)
+        self.moved = ti.field(backend.real, shape=n)  # d_i + B_i at the last check (track_travel), m
         self.travel = ti.field(backend.real, shape=())
         self.overflow = ti.field(ti.i32, shape=())
         self.max_overlap_ratio = ti.field(ti.f64, shape=())
@@ -307,7 +308,7 @@ class SurfaceContact:
         self.travel_cells = int(shape[0] * shape[1])
 
     def forces(self, model, state, features, launches) -> None:
-        """Rebuild the broad phase when nodes moved half its margin, then the node-to-segment
+        """Build the stale candidate lists (track_travel decides), then the node-to-segment
         penalty and friction forces at x^n into node_force_contact."""
         guarded = self.device_decision
         if guarded or self.needs_rebuild():
@@ -505,14 +506,14 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
         # under the rule before, instead of one for each node that crosses the margin
         due = False
         if _due(sc, guarded):
-            due = sc.stale[i_n] != 0 or ((state.node_disp[i_n] - sc.disp_at_build[i_n]).norm() + sc.bound[i_n]
-                                         > REBUILD_ALONG_FRACTION * sc.margin)
+            due = sc.stale[i_n] != 0 or sc.moved[i_n] > REBUILD_ALONG_FRACTION * sc.margin
         if due:
             count = 0
             sc.stale[i_n] = 0
             sc.disp_at_build[i_n] = state.node_disp[i_n]
             sc.disp_prev[i_n] = state.node_disp[i_n]  # a no-op after the first build
             sc.bound[i_n] = 0.0
+            sc.moved[i_n] = 0.0
             sc.build_cell[i_n] = _travel_cell(sc, _position(model, state, i_n))
             ti.atomic_add(sc.gathered[None], 1)
             live = model.node_boundary[i_n] != BoundaryKind.FIXED
@@ -716,8 +717,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
             # nothing on the list can touch the node yet (_list_gap): most of the fabric, most
             # of the time (0.2 % of rabb_2ply's nodes touch a segment early in the impact)
             if live and sc.candidate_count[i_n] > 0:
-                moved = (state.node_disp[i_n] - sc.disp_at_build[i_n]).norm() + sc.bound[i_n]
-                live = moved >= sc.gap[i_n]
+                live = sc.moved[i_n] >= sc.gap[i_n]
         if live and sc.candidate_count[i_n] > 0:
             x = _position(model, state, i_n)
             h_n = model.node_half_thickness[i_n]
@@ -908,7 +908,8 @@ def track_travel(model: ti.template(), state: ti.template(), sc: ti.template(), 
             ti.atomic_max(sc.travel[None], d)
             if ti.static(sc.per_node_validity):
                 sc.bound[i_n] += sc.cell_reach[sc.build_cell[i_n]]
-                if d + sc.bound[i_n] > ROUND_OFF_FRACTION * sc.margin:
+                sc.moved[i_n] = d + sc.bound[i_n]
+                if sc.moved[i_n] > ROUND_OFF_FRACTION * sc.margin:
                     sc.stale[i_n] = 1
                     sc.rebuild[None] = 1
     if ti.static(not sc.per_node_validity):
