@@ -132,7 +132,7 @@ def _run(args) -> int:
     from .config import load_config
 
     loaded = load_config(args.config, args.overrides)
-    out = args.out or Path("out") / loaded.scene.name
+    out = io.prepare_out_dir(args.out or Path("out") / loaded.scene.name)
     if loaded.scene.projectile.velocities_m_s:
         return _run_list(args, loaded, out)
     setup = build(loaded.scene)  # scene-level checks before Taichi starts
@@ -208,13 +208,18 @@ def _validate(args) -> int:
     from .build import build
     from .config import load_config
 
+    from .config.usage import unread_notes
+
     loaded = load_config(args.config, args.overrides)
     setup = build(loaded.scene)
     print(f"{args.config}: valid scene '{loaded.scene.name}' (config hash {loaded.config_hash}); "
-          f"{setup.mesh.quad_count} elements, {setup.mesh.node_count} nodes, {setup.mesh.ply_count} plies"
+          f"{setup.mesh.quad_count} elements, {setup.mesh.node_count} nodes, {setup.mesh.ply_count} plies "
+          f"of {loaded.scene.target.fabric.name}"
           + (f" (per ply: {setup.layout['meso_elements_per_ply']} meso + {setup.layout['macro_elements_per_ply']} "
              f"macro elements, {2 * setup.layout['primary_yarns_per_side'] + 1} primary yarns each way)"
              if setup.layout else ""))
+    for note in unread_notes(loaded.scene):
+        print(f"  note: {note}")
     return 0
 
 

@@ -27,3 +27,12 @@ class SimulationError(TaichifabError):
     """
 
     exit_status = 3
+
+
+class RunFailedError(TaichifabError):
+    """A run started in its own process (one velocity of a list) failed. ``exit_status`` is that
+    run's own (2: its scene, 3: its simulation stopped), so a list ends as its failed run did."""
+
+    def __init__(self, message: str, exit_status: int = 1):
+        super().__init__(message)
+        self.exit_status = int(exit_status) if exit_status in (1, 2, 3) else 1

@@ -26,7 +26,7 @@ result.h5 layout (SI units, names carry units):
   /damage/ply_k attrs perforation_time_s (NaN: not perforated); root attr perforation_time_per_ply_s
   /profiles/t_NN (attrs time_s): {warp, weft}_position_m__uz_m (n, 2), the last ply's cross-sections
     through the impact point at output.profile_times_us
-  attrs projectile (label), projectile_kind (analytic_rigid, mesh_rigid, mesh_elastic)
+  attrs projectile (label), projectile_kind (analytic_rigid, mesh_rigid, mesh_elastic), fabric (its name)
   root attrs energy_per_ply_J (plies,), eroded_energy_J, friction_energy_J: at the last sample
   /model attrs: material_* (the ply material, SI) and feature_* (the feature record)
 """
@@ -42,6 +42,26 @@ import h5py
 import numpy as np
 
 from . import __version__
+
+
+def prepare_out_dir(path: str | Path, key: str = "--out") -> Path:
+    """Make the output folder ``path`` before a run starts, so that a folder that cannot be
+    written is the documented error (errors.ConfigError naming ``key``) before the run, not a
+    traceback after it."""
+    import tempfile
+
+    from .errors import ConfigError
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ConfigError([(key, f"{out} exists and is not a folder")])
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write_check_"):
+            pass
+    except OSError as err:
+        raise ConfigError([(key, f"cannot write to {out}: {err.strerror or err}")]) from None
+    return out
 
 
 def _atomic_target(path: Path) -> Path:
@@ -73,6 +93,7 @@ def write_result(out_dir: str | Path, result) -> Path:
         a["element_count"] = s["element_count"]
         a["node_count"] = s["node_count"]
         a["projectile"] = s.get("projectile", "")
+        a["fabric"] = result.loaded.scene.target.fabric.name
         a["projectile_mass_kg"] = s.get("projectile_mass_kg", float("nan"))
         a["energy_per_ply_J"] = np.asarray(s.get("energy_per_ply_J", []), dtype=float)
         a["eroded_energy_J"] = s.get("eroded_energy_J", float("nan"))

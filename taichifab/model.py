@@ -146,7 +146,8 @@ class Model:
         gauge = (gauge_plan(self.mesh, self.materials, plan.material, plan.ref.area * plan.thickness)
                  if features.has_erosion else None)
         self.quads = QuadMembranes(plan, self.materials, features.quad_formulation, features.scatter,
-                                   self.fabric_node_count, gauge=gauge)
+                                   self.fabric_node_count, gauge=gauge, keeps_diagonals=features.has_bending,
+                                   diagonals_from_positions=features.has_self_contact)
         return self.quads
 
     def _hinge_block(self, plan, quad_material: np.ndarray, bending_scale: float):

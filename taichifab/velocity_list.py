@@ -87,14 +87,30 @@ def run_velocity_list(loaded, config: str | None, overrides: list[str], out: Pat
                 cmd += ["--no-images"]
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
-                raise RuntimeError(f"the run at {v:g} m/s failed (exit {proc.returncode}): "
-                                   f"{proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else ''}")
+                raise _failed(v, proc, folder, len(rows), out)
             summary = json.loads(proc.stdout.strip().splitlines()[-1])
             if not quiet:
                 print(f"  {v:g} m/s -> {summary['residual_velocity_m_s']:.1f} m/s, {summary['outcome']}")
         rows.append(summary)
     _write_table(out / "velocities.csv", rows)
     return rows
+
+
+def _failed(v: float, proc, folder: Path, done: int, out: Path):
+    """The documented error of a failed run of the list: its own message and exit status; its
+    stderr kept in ``folder/stderr.txt``; the runs before it stay done (a rerun resumes)."""
+    from .errors import RunFailedError
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "stderr.txt").write_text(proc.stderr)
+    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+    said = [ln for ln in lines if ln.startswith("taichifab:")]
+    detail = "\n".join(lines[lines.index(said[-1]):]) if said else (lines[-1] if lines else "no message")
+    if detail.startswith("taichifab: "):
+        detail = detail[len("taichifab: "):]
+    return RunFailedError(f"the run at {v:g} m/s failed (exit {proc.returncode}): {detail}\n"
+                          f"  its stderr: {folder / 'stderr.txt'}; {done} run(s) before it are done in {out}, "
+                          "and running the list again resumes after them", proc.returncode)
 
 
 def _hash_of(config, overrides) -> str:

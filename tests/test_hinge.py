@@ -23,7 +23,7 @@ def _curved_patch():
 
 def _hinge_energy_and_forces(mesh, disp):
     backend.init("cpu", "f64")
-    from taichifab.elements.hinge import gather_hinge_forces, hinge_forces
+    from taichifab.elements.hinge import gather_hinge_forces, hinge_forces, quad_diagonals
     from taichifab.model import build_model
     from taichifab.state import State
 
@@ -32,6 +32,7 @@ def _hinge_energy_and_forces(mesh, disp):
     backend.load(state.node_disp, disp)
     state.node_force_int.fill(0.0)
     state.part_internal.fill(0.0)
+    quad_diagonals(model, state, model.quads)
     hinge_forces(model, state, model.quads, model.hinges, False, False, 1)
     gather_hinge_forces(model, state, model.hinges)
     return float(state.part_internal[0]), state.node_force_int.to_numpy(), model

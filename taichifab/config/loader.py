@@ -77,10 +77,19 @@ def _apply_overrides(raw: dict, overrides: list[str]) -> None:
     choice = raw.get("fidelity") if isinstance(raw, dict) else None
     if choice is not None:
         table = raw.get("fidelities") or {}
-        if choice not in table:
+        if not isinstance(table, dict):
+            raise ConfigError([("fidelities", f"must be a mapping of fidelity names to {{key: value}} overrides, "
+                                              f"got {table!r}")])
+        if not isinstance(choice, str) or choice not in table:
+            # a misspelt top-level key (``fidelites:``) is the likelier cause: name it too
+            unknown = [(str(k), f"unknown key; allowed here: {', '.join(Scene.model_fields)}")
+                       for k in raw if k not in Scene.model_fields]
             raise ConfigError([("fidelity", f"{choice!r} is not one of this scene's fidelities; allowed: "
-                                            f"{', '.join(map(repr, table)) or 'none defined'}")])
-        for key, value in (table[choice] or {}).items():
+                                            f"{', '.join(map(repr, table)) or 'none defined'}")] + unknown)
+        entry = table[choice] or {}
+        if not isinstance(entry, dict):
+            raise ConfigError([(f"fidelities.{choice}", f"must be a mapping of dotted keys to values, got {entry!r}")])
+        for key, value in entry.items():
             _apply_override(raw, f"{key}={yaml.safe_dump(value, default_flow_style=True).strip()}"
                             if not isinstance(value, str) else f"{key}={value}")
     for item in overrides:
@@ -219,10 +228,12 @@ def validate(raw: Any) -> Scene:
 
 
 def _problems(exc: ValidationError, raw: dict) -> list[tuple[str, str]]:
-    problems = []
+    problems, unmatched = [], {}
     for err in exc.errors():
         walked = _walk(err["loc"], raw)
         if walked is None:  # an error from the union branch that does not fit the input
+            where = ".".join(str(p) for p in err["loc"][:-1])
+            unmatched.setdefault(where, (err.get("input"), []))[1].append(err["msg"])
             continue
         path, field, model = walked
         kind = err["type"]
@@ -236,6 +247,9 @@ def _problems(exc: ValidationError, raw: dict) -> list[tuple[str, str]]:
         if field is not None and field.description and kind != "extra_forbidden":
             msg += f" [{field.description}]"
         problems.append((path, msg))
+    if not problems:  # every error came from a union branch: no kind of value the key allows fits
+        problems = [(where, f"got {value!r}, which fits none of the kinds allowed: " + "; ".join(dict.fromkeys(msgs)))
+                    for where, (value, msgs) in unmatched.items()]
     # one message per path, in order
     seen, unique = set(), []
     for item in problems:

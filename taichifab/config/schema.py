@@ -265,7 +265,8 @@ class Solver(Strict):
         default=0.9, gt=0, le=1.0, description="safety factor on the element stable time step")
     time_step_us: Optional[float] = Field(
         default=None, gt=0, le=10,
-        description="fixed time step, us, instead of the computed stable one (checked against it)")
+        description="fixed time step, us, instead of the computed stable one; a run whose step is above "
+                    "the stable element step stops (exit status 3)")
     hourglass_coefficient: float = Field(
         default=0.05, ge=0, le=0.5, description="stiffness hourglass control coefficient, dimensionless")
     hourglass_out_of_plane: Literal["membrane", "twist"] = Field(

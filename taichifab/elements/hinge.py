@@ -3,9 +3,10 @@
 W = k (1 - cos(theta - theta0)) = k (1 - c cos theta0 - s sin theta0) with c = n1 . n2 and
 s = (n1 x n2) . e_hat; the forces are the exact gradient (through each quad's diagonal normal
 N = (x2 - x0) x (x3 - x1) and the edge direction), so bending is conservative and frame invariant.
-Each hinge writes its forces into 8 slots (the corners of its two quads, the edge term folded
-into the first quad's corners); a node-centric gather adds them to node_force_int after the
-membrane assembly: no atomics, deterministic.
+Each hinge reads its quads' current diagonals, which the quad kernel keeps at the same step
+(membrane.py), and the positions of its edge's two nodes. It writes its forces into 8 slots (the
+corners of its two quads, the edge term folded into the first quad's corners); a node-centric
+gather adds them to node_force_int after the membrane assembly: no atomics, deterministic.
 """
 
 from ..backend import ti
@@ -42,9 +43,11 @@ def _x(model, state, i_n, positions: ti.template()):
 
 @ti.kernel
 def hinge_forces(model: ti.template(), state: ti.template(), quads: ti.template(), hinges: ti.template(),
-                 erosion: ti.template(),
-                 positions: ti.template(), want_energy: ti.i32):
-    """Bending forces and energy of every live hinge; first, the hinges' share of the stable step."""
+                 erosion: ti.template(), positions: ti.template(), want_energy: ti.i32):
+    """Bending forces and energy of every live hinge; first, the hinges' share of the stable step.
+    The quad kernel of this step has kept its quads' diagonals (quads.diagonals; quad_diagonals
+    does the same for a hinge block driven alone); the edge from the node positions (positions: from
+state.node_pos, kept with self contact, else X + u)."""
     for _ in range(1):
         # the quads' atomic-min is done (their block runs first): their critical step is 2 / omega_m;
         # with the hinges' highest frequency omega_b the system's is at most 2 / sqrt(omega_m^2 + omega_b^2)
@@ -60,20 +63,13 @@ def hinge_forces(model: ti.template(), state: ti.template(), quads: ti.template(
                 add_energy(state, "eroded_energy", hinges.energy[i_h])
                 live = False
         if live:
-            ca = quads.conn[qa]
-            cb = quads.conn[qb]
-            xa0 = _x(model, state, ca[0], positions)
-            xa1 = _x(model, state, ca[1], positions)
-            xa2 = _x(model, state, ca[2], positions)
-            xa3 = _x(model, state, ca[3], positions)
-            xb0 = _x(model, state, cb[0], positions)
-            xb1 = _x(model, state, cb[1], positions)
-            xb2 = _x(model, state, cb[2], positions)
-            xb3 = _x(model, state, cb[3], positions)
-            da1 = xa2 - xa0
-            da2 = xa3 - xa1
-            db1 = xb2 - xb0
-            db2 = xb3 - xb1
+            # the quads' current diagonals, kept by the quad kernel at this step (membrane.py)
+            dga = quads.diagonals[qa]
+            dgb = quads.diagonals[qb]
+            da1 = ti.Vector([dga[0, 0], dga[0, 1], dga[0, 2]])
+            da2 = ti.Vector([dga[1, 0], dga[1, 1], dga[1, 2]])
+            db1 = ti.Vector([dgb[0, 0], dgb[0, 1], dgb[0, 2]])
+            db2 = ti.Vector([dgb[1, 0], dgb[1, 1], dgb[1, 2]])
             big_na = da1.cross(da2)
             big_nb = db1.cross(db2)
             n1 = big_na.normalized()
@@ -112,6 +108,19 @@ def hinge_forces(model: ti.template(), state: ti.template(), quads: ti.template(
             hinges.slot_force[base + 5] = b1
             hinges.slot_force[base + 6] = b2
             hinges.slot_force[base + 7] = b3
+
+
+@ti.kernel
+def quad_diagonals(model: ti.template(), state: ti.template(), quads: ti.template()):
+    """Each quad's current diagonals into quads.diagonals, as the quad kernel keeps them: for a
+    hinge block driven without that kernel (tests, the patch check)."""
+    for i_e in range(quads.count):
+        conn = quads.conn[i_e]
+        x0 = model.node_ref[conn[0]] + state.node_disp[conn[0]]
+        x1 = model.node_ref[conn[1]] + state.node_disp[conn[1]]
+        x2 = model.node_ref[conn[2]] + state.node_disp[conn[2]]
+        x3 = model.node_ref[conn[3]] + state.node_disp[conn[3]]
+        quads.diagonals[i_e] = ti.Matrix.rows([x2 - x0, x3 - x1])
 
 
 @ti.kernel
@@ -193,4 +202,4 @@ class Hinges:
 
     @staticmethod
     def kernels() -> dict:
-        return dict(hinge_forces=hinge_forces, gather_hinge_forces=gather_hinge_forces)
+        return dict(hinge_forces=hinge_forces, gather_hinge_forces=gather_hinge_forces, quad_diagonals=quad_diagonals)

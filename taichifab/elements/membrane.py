@@ -45,21 +45,38 @@ def fibre_point(mats: ti.template(), i_m, p, q):
 
 
 @ti.func
-def report_stable_step(model, state, quads: ti.template(), conn, u0, u1, u2, u3, i_m):
-    """atomic-min the element's L / c into state.dt_stable (current shape): L = A / longest edge
-    for a quad, 2 A / longest edge (the smallest altitude, LS-DYNA's choice) for a triangle
+def corner_positions(model, conn, u0, u1, u2, u3):
+    """The current positions x = X + u of a quad's four corners, m."""
+    return (model.node_ref[conn[0]] + u0, model.node_ref[conn[1]] + u1, model.node_ref[conn[2]] + u2,
+            model.node_ref[conn[3]] + u3)
+
+
+@ti.func
+def report_stable_step(state, quads: ti.template(), conn, x0, x1, x2, x3, i_m):
+    """atomic-min the element's L / c into state.dt_stable (current shape x0..x3): L = A / longest
+    edge for a quad, 2 A / longest edge (the smallest altitude, LS-DYNA's choice) for a triangle
     (corner 3 = corner 2); both are below the element's exact critical length (a lumped
     constant-strain triangle: 0.816 h for an equilateral one against 2A/L = 0.866 h, so the 0.9
     safety factor keeps it stable)."""
-    x0 = model.node_ref[conn[0]] + u0
-    x1 = model.node_ref[conn[1]] + u1
-    x2 = model.node_ref[conn[2]] + u2
-    x3 = model.node_ref[conn[3]] + u3
     area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
     edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
     if conn[2] == conn[3]:
         area *= 2.0
     ti.atomic_min(state.dt_stable[None], area / edge / quads.materials.wave_speed[i_m])
+
+
+@ti.func
+def keep_diagonals(state, quads: ti.template(), i_e, conn, x0, x1, x2, x3):
+    """Store the quad's current diagonals x2 - x0, x3 - x1 (m) for the bending hinges (hinge.py),
+    when its block keeps them: the hinges then read two vectors a quad, not its four corners.
+    With the node positions kept (self contact: state.node_pos, the same sums X + u) they are
+    taken from those, so the hinges see the bits they saw when they read the corners themselves."""
+    if ti.static(quads.keeps_diagonals):
+        if ti.static(quads.diagonals_from_positions):
+            quads.diagonals[i_e] = ti.Matrix.rows([state.node_pos[conn[2]] - state.node_pos[conn[0]],
+                                                   state.node_pos[conn[3]] - state.node_pos[conn[1]]])
+        else:
+            quads.diagonals[i_e] = ti.Matrix.rows([x2 - x0, x3 - x1])
 
 
 @ti.func
@@ -127,7 +144,9 @@ def membrane_forces(model: ti.template(), state: ti.template(), quads: ti.templa
             pa, pb, w, s1 = fibre_point(quads.materials, i_m, p, q)
             vol = quads.volume[i_e]
             k_hg = quads.hg_stiffness[i_e]
-            report_stable_step(model, state, quads, conn, u0, u1, u2, u3, i_m)
+            x0, x1, x2, x3 = corner_positions(model, conn, u0, u1, u2, u3)
+            report_stable_step(state, quads, conn, x0, x1, x2, x3, i_m)
+            keep_diagonals(state, quads, i_e, conn, x0, x1, x2, x3)
             f0 = -vol * (pa * b[0, 0] + pb * b[0, 1]) - k_hg * g[0] * qh
             f1 = -vol * (pa * b[1, 0] + pb * b[1, 1]) - k_hg * g[1] * qh
             f2 = -vol * (pa * b[2, 0] + pb * b[2, 1]) - k_hg * g[2] * qh
@@ -137,10 +156,8 @@ def membrane_forces(model: ti.template(), state: ti.template(), quads: ti.templa
                 # W = k |q|^2 / 2 - (k - k_w) (q . n)^2 / 2, n the current diagonal normal: the part
                 # of q along n (the out-of-plane mode) on the twist spring k_w; the exact gradient,
                 # through q and through n (hinge.py's normal gradient), so it stays conservative
-                x0 = model.node_ref[conn[0]] + u0
-                x1 = model.node_ref[conn[1]] + u1
-                d1 = model.node_ref[conn[2]] + u2 - x0
-                d2 = model.node_ref[conn[3]] + u3 - x1
+                d1 = x2 - x0
+                d2 = x3 - x1
                 big_n = d1.cross(d2)
                 n = big_n.normalized()
                 q_n = qh.dot(n)
@@ -193,7 +210,9 @@ def membrane_forces_full(model: ti.template(), state: ti.template(), quads: ti.t
                 strain_energy += ti.f64(vol * w)
                 worst = ti.max(worst, s1)
                 weighted += quads.weight_gauss[i_e, gp] * s1
-            report_stable_step(model, state, quads, conn, u0, u1, u2, u3, i_m)
+            x0, x1, x2, x3 = corner_positions(model, conn, u0, u1, u2, u3)
+            report_stable_step(state, quads, conn, x0, x1, x2, x3, i_m)
+            keep_diagonals(state, quads, i_e, conn, x0, x1, x2, x3)
             finish_element(model, state, quads, i_e, conn, f0, f1, f2, f3, strain_energy, ti.f64(0.0), worst,
                            weighted / quads.area[i_e], i_m, erosion, scatter, want_energy)
 
@@ -213,13 +232,19 @@ class QuadMembranes:
     Host copies: plan (the QuadPlan). Per-step quad data (alive, failure flags, corner forces)
     live in state.State, which erosion, contact and the results read too.
     gauge: the yarn stations of the fibre_stress_gauge criterion (yarn_gauge.YarnGauge), or None.
+    keeps_diagonals: the kernels store each quad's current diagonals in diagonals (E, 2x3), m, for
+    the bending hinges (hinge.py), which read them at the same step; diagonals_from_positions:
+    from state.node_pos (kept with self contact) rather than X + u.
     """
 
     kind = "membrane_quad"
 
     def __init__(self, plan: QuadPlan, materials: list, formulation: str, scatter: bool, node_count: int,
-                 gauge: "GaugePlan | None" = None):
+                 gauge: "GaugePlan | None" = None, keeps_diagonals: bool = False,
+                 diagonals_from_positions: bool = False):
         real, aos = backend.real, ti.Layout.AOS
+        self.keeps_diagonals = keeps_diagonals  # read with ti.static in the kernels
+        self.diagonals_from_positions = diagonals_from_positions
         self.gauge = YarnGauge(gauge) if gauge is not None else None
         self.has_gauge = gauge is not None  # read with ti.static in the kernels
         e = len(plan.conn)
@@ -239,6 +264,8 @@ class QuadMembranes:
             backend.load(self.hg_twist_stiffness, plan.hg_twist_stiffness)
         self.material = ti.field(ti.i32, shape=e)
         self.ply = ti.field(ti.i32, shape=e)
+        if keeps_diagonals:
+            self.diagonals = ti.Matrix.field(2, 3, real, shape=max(e, 1), layout=aos)
         backend.load(self.conn, plan.conn.astype(np.int32))
         backend.load(self.frame, plan.ref.frame)
         backend.load(self.dndx, plan.ref.dndx)

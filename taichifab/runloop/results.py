@@ -143,16 +143,14 @@ def final_record(model, state, dmg: Damage, profiles: list, peak: dict | None) -
 
 
 def run_notes(tracker: OutcomeTracker, scene, model, state) -> list[str]:
-    """Warnings: the outcome's, a projectile diameter's, a fixed step above the stable one."""
+    """Warnings: the outcome's, a projectile diameter's, the keys the scene sets that its model does
+    not read (config.usage)."""
+    from ..config.usage import unread_notes
     from ..geometry.projectile import diameter_note
 
-    notes = list(tracker.notes)
+    notes = list(tracker.notes) + unread_notes(scene)
     if diameter_note(scene.projectile):
         notes.append(diameter_note(scene.projectile))
-    if model.features.fixed_time_step:
-        ratio = float(state.dt_ratio_max[None])
-        if ratio > 1.0:
-            notes.append(f"solver.time_step_us exceeded the stable element step by up to {ratio:.2f}x")
     return notes
 
 
@@ -222,7 +220,9 @@ def summary_line(result: RunResult) -> str:
     s = result.summary
     kind = {"analytic_rigid": "rigid", "mesh_rigid": "rigid mesh", "mesh_elastic": "elastic"}.get(
         s.get("projectile_kind"), "")
-    return (f"{result.loaded.scene.name} ({s.get('projectile', '')}, {kind}): impact "
+    tgt = result.loaded.scene.target
+    plies = f"{tgt.plies} {'ply' if tgt.plies == 1 else 'plies'} of {tgt.fabric.name}"
+    return (f"{result.loaded.scene.name} ({plies}; {s.get('projectile', '')}, {kind}): impact "
             f"{s['impact_velocity_m_s']:.1f} m/s -> residual "
             f"{s['residual_velocity_m_s']:.1f} m/s, {s['outcome']}, "
             f"{sum(s['eroded_per_ply'])} eroded elements, "

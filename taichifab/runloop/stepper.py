@@ -68,8 +68,9 @@ class Stepper:
 
 
 class StabilityGuard:
-    """Raises SimulationError on a contact candidate list overflow, a NaN/inf in the solution, or an
-    energy balance error above energy_error_limit (fraction of the initial energy)."""
+    """Raises SimulationError on a contact candidate list overflow, a fixed time step
+    (solver.time_step_us) above the stable element step, a NaN/inf in the solution, or an energy
+    balance error above energy_error_limit (fraction of the initial energy)."""
 
     def __init__(self, model, state, surface, energy_error_limit: float):
         self.model, self.state, self.surface = model, state, surface
@@ -81,6 +82,13 @@ class StabilityGuard:
             raise SimulationError(
                 f"contact candidate list overflow at t = {t * 1e6:.3f} us: raise contact.candidates_per_node "
                 f"(now {self.surface.capacity})")
+        if self.model.features.fixed_time_step:
+            ratio = float(self.state.dt_ratio_max[None])
+            if ratio > 1.0:
+                raise SimulationError(
+                    f"solver.time_step_us ({self.model.fixed_time_step * 1e6:.4g} us) is above the stable element "
+                    f"step (by {ratio:.3g}x, at t = {t * 1e6:.3f} us): lower it below "
+                    f"{self.model.fixed_time_step / ratio * 1e6:.4g} us, or set it to null (the computed stable step)")
         if not np.isfinite(total_energy_J) or not np.all(np.isfinite(position_m)):
             raise SimulationError(
                 f"NaN/inf in the solution at t = {t * 1e6:.3f} us; lower solver.time_step_safety "

@@ -61,6 +61,7 @@ def parse_bracket(text: str | None, loaded=None) -> list[float] | None:
 
 def limit_command(args) -> int:
     """Run ``taichifab limit`` for parsed ``args`` (cli.py's parser)."""
+    from ..io import prepare_out_dir
     from ..config import load_config
     from .ballistic_limit import ballistic_limit
     from .factory import make_executor
@@ -72,7 +73,7 @@ def limit_command(args) -> int:
     residual = parse_residual_points(args.residual_points)
     loaded = load_config(args.config, list(args.overrides))  # a bad scene or --set fails here, named
     bracket = parse_bracket(args.bracket, loaded)
-    out = args.out or Path("out") / f"limit_{loaded.scene.name}"
+    out = prepare_out_dir(args.out or Path("out") / f"limit_{loaded.scene.name}")
     executor = make_executor(RunStore(out), args.workers, dask=args.dask, threads_per_worker=args.threads)
     try:
         report = ballistic_limit(args.config, list(args.overrides), executor, tol_m_s=args.tol_m_s,

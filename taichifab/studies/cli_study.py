@@ -15,6 +15,7 @@ from pathlib import Path
 
 def study_command(args) -> int:
     """Run ``taichifab study`` for parsed ``args`` (cli.py's parser)."""
+    from ..io import prepare_out_dir
     from .factory import make_executor
     from .spec import expand, load_study
     from .store import RunStore
@@ -23,7 +24,7 @@ def study_command(args) -> int:
 
     spec = load_study(args.study)
     cells = expand(spec, list(args.overrides))  # a bad cell or --set fails here, named, before any run
-    out = Path(args.out) if args.out is not None else Path("out") / f"study_{spec.name}"
+    out = prepare_out_dir(Path(args.out) if args.out is not None else Path("out") / f"study_{spec.name}")
     executor = make_executor(RunStore(out), args.workers, dask=args.dask, threads_per_worker=args.threads)
     progress = QuietProgress() if args.quiet else StudyProgress()
     with (executor if hasattr(executor, "close") else nullcontext()):
