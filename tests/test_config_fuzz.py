@@ -3,7 +3,8 @@
 Each mutant (a deleted key, a misspelt key, a value of the wrong type, NaN/inf/negative/huge
 numbers, a wrong enum word, a bad ``$ref``, malformed YAML, an empty or binary file, bad ``--set``
 syntax, an unknown fidelity) must either load or raise the documented ConfigError naming the key;
-no other exception. Where the mutation targets one key, the error must name that key (or the
+no other exception. Then numbers the schema accepts, at its bounds or far from the shipped values,
+must build or raise the same error (the fabric's weave, the clamp, the cross, the projectile). Where the mutation targets one key, the error must name that key (or the
 section holding it, for a rule across keys of one section). Seeded: a failure reproduces.
 """
 
@@ -19,6 +20,9 @@ import yaml
 from taichifab.config import load_config
 from taichifab.config.loader import DEFAULT_SCENE
 from taichifab.errors import ConfigError
+
+# a numpy warning (a division by zero, a NaN made) while building a mutant is a failure too
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = sorted((ROOT / "configs").glob("*.yaml")) + [DEFAULT_SCENE]
@@ -139,3 +143,89 @@ def test_mutated_scenes_load_or_raise_the_config_error_naming_the_key(scene, tmp
         else:
             counts["valid"] += 1
     assert counts["refused"] > MUTANTS_PER_SCENE // 2, counts  # the mutations do bite
+
+
+# ------------------------------------------------------------------------- past validation
+
+# keys that grow the mesh: mutated only towards a coarser one, so every mutant builds in seconds
+COARSER_ONLY = {"target.size_mm": -1, "target.element_size_mm": +1, "target.meso.elements_across": -1,
+                "target.meso.elements_per_span": -1, "target.plies": -1, "target.multiscale.cross_width_mm": -1,
+                "target.fabric.yarns_per_inch": -1, "projectile.mesh_refinement": -1}
+BUILDS_PER_SCENE = 2  # in the slow tier: SLOW_BUILDS_PER_SCENE
+SLOW_BUILDS_PER_SCENE = 40
+
+
+def _numeric_fields(model, prefix=""):
+    """(dotted key, value, lower, upper, lower open, upper open) of every number a scene holds."""
+    from pydantic import BaseModel
+
+    for name, info in type(model).model_fields.items():
+        value = getattr(model, name)
+        key = f"{prefix}{name}"
+        if isinstance(value, BaseModel):
+            yield from _numeric_fields(value, key + ".")
+        elif isinstance(value, (int, float)) and not isinstance(value, bool) and not key.startswith("checks"):
+            lo = hi = None
+            lo_open = hi_open = False
+            for m in info.metadata:
+                for attr, open_ in (("gt", True), ("ge", False)):
+                    if getattr(m, attr, None) is not None:
+                        lo, lo_open = getattr(m, attr), open_
+                for attr, open_ in (("lt", True), ("le", False)):
+                    if getattr(m, attr, None) is not None:
+                        hi, hi_open = getattr(m, attr), open_
+            yield key, value, lo, hi, lo_open, hi_open
+
+
+def _valid_extreme(value, lo, hi, lo_open, hi_open, direction, rng):
+    """A value the schema accepts: a bound, or the current one scaled, towards ``direction``
+    (-1 smaller, +1 larger, 0 either)."""
+    is_int = isinstance(value, int)
+    candidates = [value * f for f in (0.1, 0.5, 2.0, 10.0)]
+    if lo is not None:
+        candidates.append(lo + (1 if is_int else max(abs(lo) * 1e-3, 1e-6)) if lo_open else lo)
+    if hi is not None:
+        candidates.append(hi - (1 if is_int else max(abs(hi) * 1e-3, 1e-6)) if hi_open else hi)
+    if direction:
+        candidates = [c for c in candidates if (c - value) * direction > 0] or [value]
+    choice = rng.choice(candidates)
+    if lo is not None:
+        choice = max(choice, lo + (1 if is_int else 1e-6) if lo_open else lo)
+    if hi is not None:
+        choice = min(choice, hi - (1 if is_int else 1e-6) if hi_open else hi)
+    return int(round(choice)) if is_int else float(choice)
+
+
+def _build_extremes(scene, count, seed):
+    from taichifab.build import build
+
+    rng = random.Random(f"{seed}:{scene.name}")
+    base = ["fidelity=quick"] if "quick" in (yaml.safe_load(scene.read_text()).get("fidelities") or {}) else []
+    if load_config(scene, base).scene.target.plies > 2:
+        base.append("target.plies=2")  # the same plies, fewer of them: seconds, not tens of seconds
+    fields = list(_numeric_fields(load_config(scene, base).scene))
+    for n in range(count):
+        key, value, lo, hi, lo_open, hi_open = rng.choice(fields)
+        new = _valid_extreme(value, lo, hi, lo_open, hi_open, COARSER_ONLY.get(key, 0), rng)
+        overrides = base + [f"{key}={new!r}"]
+        try:
+            build(load_config(scene, overrides).scene)
+        except ConfigError as err:
+            assert err.problems and all(p and msg for p, msg in err.problems), (overrides, err)
+        except Exception as exc:  # noqa: BLE001 - the point of the test
+            pytest.fail(f"{scene.name} {overrides}: {type(exc).__name__}: {exc}")
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
+def test_valid_extremes_build_or_raise_the_config_error_naming_the_key(scene):
+    """Numbers the schema accepts, at its bounds or far from the shipped value, on the scene's quick
+    fidelity: the builder (mesh, clamp, projectile placement) either builds the scene or raises
+    the ConfigError naming a key; no other exception."""
+    _build_extremes(scene, BUILDS_PER_SCENE, "build")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
+def test_many_valid_extremes_build_or_raise_the_config_error(scene):
+    """The same, ten times as many mutants (slow tier)."""
+    _build_extremes(scene, SLOW_BUILDS_PER_SCENE, "build-slow")

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config.schema import Scene
+from ..errors import ConfigError
 from ..features import Features
 from ..geometry.mesh import BoundaryKind, FabricMesh
 from ..homogenise import MembraneProps
@@ -83,10 +84,37 @@ class BuiltScene:
         return self.projectile_record.velocity
 
 
+def check_fabric(fabric) -> None:
+    """Refuse a fabric whose yarns cannot be woven (errors.ConfigError naming the key): yarns wider
+    than their pitch overlap side by side; a yarn's fibre (its denier over the fibre density) must
+    fit in its width x thickness; a crossover is at least one yarn thick."""
+    from ..homogenise import yarn_fibre_area, yarn_span
+
+    pitch_mm = yarn_span(fabric) * 1e3
+    if fabric.yarn_width_mm > pitch_mm:
+        raise ConfigError([("target.fabric.yarn_width_mm",
+                            f"{fabric.yarn_width_mm:g} mm is wider than the yarn pitch ({pitch_mm:.4g} mm at "
+                            f"{fabric.yarns_per_inch:g} yarns per inch): neighbouring yarns would overlap")])
+    fibre_mm2 = yarn_fibre_area(fabric) * 1e6
+    box_mm2 = fabric.yarn_width_mm * fabric.yarn_thickness_mm
+    if fibre_mm2 > box_mm2:
+        raise ConfigError([("target.fabric.yarn_width_mm",
+                            f"a {fabric.yarn_denier:g} denier yarn of fibre density "
+                            f"{fabric.yarn_material.density_kg_m3:g} kg/m^3 has {fibre_mm2:.4g} mm^2 of fibre, more than "
+                            f"its width x thickness ({fabric.yarn_width_mm:g} x {fabric.yarn_thickness_mm:g} mm = "
+                            f"{box_mm2:.4g} mm^2) holds; widen or thicken the yarn (target.fabric.yarn_thickness_mm) "
+                            "or check the denier")])
+    if fabric.thickness_mm < fabric.yarn_thickness_mm:
+        raise ConfigError([("target.fabric.thickness_mm",
+                            f"{fabric.thickness_mm:g} mm is thinner than one yarn "
+                            f"(target.fabric.yarn_thickness_mm = {fabric.yarn_thickness_mm:g} mm); a crossover holds two")])
+
+
 def build(scene: Scene) -> BuiltScene:
     """Derive the mesh, materials, boundary, contact, projectile, features and solver settings of
     a validated scene (raises errors.ConfigError for a scene that cannot be meshed or placed)."""
     tgt = scene.target
+    check_fabric(tgt.fabric)
     diameter = clamp_diameter(tgt)
     materials = target_materials(tgt)
     stack = target_stack(scene, materials, diameter)

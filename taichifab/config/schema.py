@@ -97,7 +97,10 @@ class Clamp(Strict):
 class MesoFidelity(Strict):
     """How finely a yarn-level (meso) ply is meshed: the cost-versus-accuracy knob."""
 
-    elements_across: int = Field(default=6, ge=1, le=16, description="shell elements across a yarn's width")
+    elements_across: int = Field(
+        default=6, ge=2, le=16,
+        description="shell elements across a yarn's width (at least 2: the section's thickness is carried at "
+                    "the nodes and vanishes at the yarn's two edges, so one element across would have none)")
     elements_per_span: int = Field(
         default=7, ge=2, le=32, description="elements along a yarn per yarn pitch (7: about 0.107 mm for S706)")
     section: Literal["elliptical", "lenticular"] = Field(default="elliptical", description="yarn cross-section shape")
