@@ -51,6 +51,9 @@ def bench(arch, precision, size_mm, across, per_span, steps, contact=True, formu
     shape = setup.projectile
 
     def build():
+        # every list, as the first build gathers them (per-node validity gathers only the stale
+        # ones later: the build's share below, amortised at the old global interval, is an upper bound)
+        sc.stale.fill(1)
         hash_segments(model, state, sc, False)
         prefix_buckets(sc, False)
         fill_buckets(model, state, sc, False)
@@ -118,7 +121,11 @@ def main():
                   + ", ".join(f"{k} {v * 100:.0f}%" for k, v in row["phase_share"].items()))
     device = args.arch if args.arch != "cpu" else f"cpu-{platform.machine()}"
     out = Path(__file__).parent / "results" / f"meso_{device}.json"
+    headline = next(r for r in rows if r["precision"] == "f32" and r["contact"] and r["formulation"] == "one_point")
     out.write_text(json.dumps(dict(benchmark="meso_step", device=device, date=time.strftime("%Y-%m-%d"),
+                                   whole_step_element_updates_per_s=headline["step_element_updates_per_s"],
+                                   headline="f32, one-point, contact on; contact_build: a full build amortised "
+                                            "over the global rule's interval at 250 m/s (an upper bound)",
                                    results=rows), indent=2))
     print(f"wrote {out}")
 
