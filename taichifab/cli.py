@@ -81,6 +81,11 @@ def _parser() -> argparse.ArgumentParser:
     ver.add_argument("--case", action="append", default=None, help="run only these cases")
     ver.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
                      help="processes at once, each with its share of the cores (default: one per core)")
+    ver.add_argument("--hard", action="store_true",
+                     help="run the hard-case suite (hypervelocity, obliquity, 20 plies, ...; "
+                          "taichifab/verification/hard.py) instead of the closed-form cases")
+    ver.add_argument("--size", choices=["small", "full"], default="small",
+                     help="with --hard: each case on its scene's quick mesh (small, default) or at standard fidelity")
     return p
 
 
@@ -226,11 +231,27 @@ def _validate(args) -> int:
 def _verify(args) -> int:
     from .verification import run_cases
 
+    if args.hard:
+        return _verify_hard(args)
     report = run_cases(arch=args.arch, only=args.case, jobs=args.jobs or os.cpu_count() or 1)
     print(report.table())
     if args.json_file is not None:
         args.json_file.write_text(json.dumps(report.as_json(), indent=2))
     return 0 if report.all_passed else 1
+
+
+def _verify_hard(args) -> int:
+    from .verification.hard import run_hard, table
+
+    def progress(r):
+        print(f"  {r.name}: {'passed' if r.passed else 'FAILED: ' + '; '.join(r.failures)} ({r.wall_s:.0f} s)",
+              flush=True)
+
+    results = run_hard(args.case, size=args.size, arch=args.arch, jobs=args.jobs or 1, progress=progress)
+    print(table(results))
+    if args.json_file is not None:
+        args.json_file.write_text(json.dumps({"size": args.size, "cases": [r.as_json() for r in results]}, indent=2))
+    return 0 if all(r.passed for r in results) else 1
 
 
 if __name__ == "__main__":

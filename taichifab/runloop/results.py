@@ -52,7 +52,11 @@ class Summary:
     and frictional energy at the last sample, J (a study's report needs no result.h5 for them);
     contact_builds the single-surface contact's broad-phase builds, contact_lists_per_node the
     candidate lists it gathered over the run per node (0 and 0.0 without self-contact): what the
-    contact's per-node rebuild rule saved, next to steps.
+    contact's per-node rebuild rule saved, next to steps. max_overlap_ratio: the single-surface
+    contact's largest penetration over the contact thickness, depth / (h_node + h_segment), over
+    the run (0 without self-contact); hourglass_fraction: the hourglass energy over the internal
+    energy (fabric and projectile) at the sample where the internal energy peaked, - (how much of
+    the deformation the hourglass springs, not the elements, carried).
     """
 
     impact_velocity_m_s: float
@@ -80,6 +84,8 @@ class Summary:
     friction_energy_J: float
     contact_builds: int = 0
     contact_lists_per_node: float = 0.0
+    max_overlap_ratio: float = 0.0
+    hourglass_fraction: float = 0.0
 
 
 @dataclass
@@ -207,7 +213,22 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         friction_energy_J=float(history["energy/friction_J"][-1]),
         contact_builds=surface.builds if surface is not None else 0,
         contact_lists_per_node=surface.lists_built / max(m.node_count, 1) if surface is not None else 0.0,
+        max_overlap_ratio=float(surface.max_overlap_ratio[None]) if surface is not None else 0.0,
+        hourglass_fraction=hourglass_fraction(history),
     )
+
+
+def hourglass_fraction(history: History) -> float:
+    """Hourglass over internal energy (plies and projectile) at the sample of the largest internal
+    energy, - (0 when the model never held internal energy)."""
+    internal = np.asarray(history["energy/projectile/internal_J"], dtype=float).copy()
+    for k in range(history.ply_count):
+        internal += history[f"energy/ply_{k + 1}/internal_J"]
+    hourglass = np.asarray(history["energy/hourglass_J"], dtype=float)
+    if internal.size == 0 or not np.max(internal) > 0.0:
+        return 0.0
+    peak = int(np.argmax(internal))
+    return float(hourglass[peak] / internal[peak])
 
 
 def summary_dict(summary: Summary) -> dict:
