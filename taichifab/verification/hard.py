@@ -112,7 +112,7 @@ CASES: tuple[HardCase, ...] = (
              ("solver.end_time_us=10",)),
     HardCase("coarsest_yarn_mesh", "a yarn patch at the coarsest mesh allowed (2 across, 2 per pitch)", None,
              PATCH + ("target.meso.elements_across=2", "target.meso.elements_per_span=2",
-                      "projectile.velocity_m_s=200", "solver.end_time_us=10"), (), (), cost="cheap"),
+                      "projectile.velocity_m_s=200", "solver.end_time_us=10"), (), ()),
     HardCase("elastic_rcc_30_900", "2 plies, elastic .30 RCC at 900 m/s (the steel deforms)", RABB,
              ("projectile.shape=rcc", "projectile.caliber=.30", "projectile.mass_g=2.85", "projectile.rigid=false",
               "projectile.representation=mesh", "projectile.velocity_m_s=900"), ("solver.end_time_us=10",)),

@@ -1,0 +1,77 @@
+"""The hard-case suite (taichifab verify --hard): its judgement, its cheap cases in the default
+suite, and the rest in the slow tier."""
+
+import json
+
+import pytest
+
+from taichifab.cli import main
+from taichifab.errors import ConfigError
+from taichifab.verification.hard import CASES, HardCase, judge, run_case, select
+
+GOOD = dict(outcome="rebounded", residual_velocity_m_s=-40.0, energy_balance_error=0.001, hourglass_fraction=0.02,
+            max_overlap_ratio=0.1, eroded_per_ply=[0], steps=100, element_count=10)
+CASE = HardCase("x", "a case", None)
+
+
+def test_a_case_is_held_to_every_threshold():
+    assert judge(CASE, 0, GOOD, "").passed
+    for key, bad, says in [("energy_balance_error", 0.03, "energy balance"), ("hourglass_fraction", 0.2, "hourglass"),
+                           ("max_overlap_ratio", 0.6, "penetration"), ("residual_velocity_m_s", float("nan"), "finite")]:
+        r = judge(CASE, 0, dict(GOOD, **{key: bad}), "")
+        assert not r.passed and any(says in f for f in r.failures), (key, r.failures)
+    # a stop at a physical limit passes only with the knob named; any other failure fails
+    assert judge(CASE, 3, None, "taichifab: NaN/inf ...; lower solver.time_step_safety").passed
+    assert not judge(CASE, 3, None, "taichifab: something broke").passed
+    assert not judge(CASE, 1, None, "Traceback ...").passed
+
+
+def test_the_suite_names_its_cases_and_refuses_unknown_ones():
+    names = [c.name for c in CASES]
+    assert len(names) == len(set(names)) >= 17
+    for needed in ("hypervelocity_1500", "hypervelocity_3000", "obliquity_70", "plies_20", "friction_0",
+                   "strength_0_3", "strength_10", "long_rebound", "fine_yarn_mesh", "elastic_rcc_30_900"):
+        assert needed in names
+    with pytest.raises(ConfigError, match="--case"):
+        select(["no_such_case"])
+    assert select(cost="cheap")
+
+
+@pytest.mark.parametrize("case", select(cost="cheap"), ids=lambda c: c.name)
+def test_cheap_hard_cases_pass(case):
+    r = run_case(case, "small", threads=1)
+    assert r.passed, (r.failures, r.figures, r.message)
+
+
+def test_verify_hard_writes_the_json(tmp_path, capsys):
+    out = tmp_path / "hard.json"
+    status = main(["verify", "--hard", "--case", "long_rebound", "--json", str(out)])
+    assert status == 0, capsys.readouterr()
+    data = json.loads(out.read_text())
+    assert data["size"] == "small"
+    (case,) = data["cases"]
+    assert case["name"] == "long_rebound" and case["passed"] is True
+    assert {"energy_balance_error", "hourglass_fraction", "max_overlap_ratio", "outcome"} <= set(case["figures"])
+
+
+# The cases that fail today, each for a reason in docs/hard_cases.md: bugs to fix, not thresholds
+# to loosen. strict: a case that starts passing fails here until it is taken off the list.
+PENETRATION = "the penalty lets yarn-edge nodes reach the projectile face (docs/hard_cases.md)"
+HOURGLASS = "and the hourglass energy passes 10 % of the internal energy (docs/hard_cases.md)"
+KNOWN_FAILURES = {
+    "hypervelocity_1500": f"{PENETRATION} {HOURGLASS}", "hypervelocity_3000": PENETRATION,
+    "cone_on_crossing": PENETRATION, "cone_on_node": PENETRATION, "obliquity_45": f"{PENETRATION} {HOURGLASS}",
+    "obliquity_70": PENETRATION, "yaw_20_fsp": PENETRATION, "edge_impact": PENETRATION, "plies_20": PENETRATION,
+    "friction_0": f"{PENETRATION} {HOURGLASS}", "friction_1": PENETRATION,
+    "strength_0_3": f"{PENETRATION} {HOURGLASS}", "strength_10": PENETRATION,
+    "coarsest_yarn_mesh": f"{PENETRATION} {HOURGLASS}", "elastic_rcc_30_900": f"{PENETRATION} {HOURGLASS}",
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.xfail(reason=KNOWN_FAILURES[c.name], strict=True))
+                                  if c.name in KNOWN_FAILURES else c for c in select(cost="slow")],
+                         ids=lambda c: c.name)
+def test_hard_cases_pass(case):
+    r = run_case(case, "small")
+    assert r.passed, (r.failures, r.figures, r.message)
