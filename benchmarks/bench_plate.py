@@ -50,6 +50,7 @@ def main():
     ap.add_argument("--threads", default="all")
     args = ap.parse_args()
     rates, rows = [], []
+    one_run(args.short_us, args.threads)  # warm-up: fills Taichi's offline cache, so no repetition compiles
     for _ in range(args.repeat):
         short, long = one_run(args.short_us, args.threads), one_run(args.long_us, args.threads)
         steps = long["steps"] - short["steps"]
