@@ -1,4 +1,4 @@
-"""Command line: ``taichifab run | limit | study | validate | verify`` (also ``python -m taichifab``).
+"""Command line: ``taichifab run | limit | study | bench | validate | verify`` (also ``python -m taichifab``).
 
 Exit status: 0 success; 1 a scene check failed (``run --check``); 2 invalid scene or arguments
 (message names the key path); 3 the simulation had to stop (instability, NaN; the message names
@@ -71,6 +71,22 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--arch", choices=["cpu", "cuda"], default=None, help="override solver.arch of the runs")
     st.add_argument("--quiet", action="store_true", help="no progress display")
 
+    bn = sub.add_parser("bench", help="a scene's accuracy/cost ladder: error against the finest rung vs wall time")
+    bn.add_argument("config", nargs="?", help="scene YAML file (none: the embedded default scene)")
+    bn.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scene key for every rung")
+    bn.add_argument("--rung", dest="rungs", action="append", default=None, metavar="NAME:KEY=VALUE,...",
+                    help="a rung (repeat; cheapest first); default: the model's ladder (docs/bench.md)")
+    bn.add_argument("--reference", default=None, metavar="NAME", help="the finest rung (default: the last)")
+    bn.add_argument("--velocity", type=float, default=None, metavar="V",
+                    help="impact velocity, m/s (default: the scene's projectile.velocity_m_s)")
+    bn.add_argument("--out", type=Path, default=None, help="output folder and run store (default: out/bench_<scene>)")
+    bn.add_argument("--workers", type=_positive_int, default=None, metavar="N", help="runs at once")
+    bn.add_argument("--threads", type=_positive_int, default=None, metavar="N", help="CPU threads of each run")
+    bn.add_argument("--dask", default=None, metavar="ADDRESS|local", help="run the rungs on a Dask cluster")
+    bn.add_argument("--arch", choices=["cpu", "cuda"], default=None, help="override solver.arch of the runs")
+    bn.add_argument("--quiet", action="store_true", help="no progress lines")
+
     val = sub.add_parser("validate", help="check a scene without running it")
     val.add_argument("config", help="scene YAML file")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -118,6 +134,10 @@ def main(argv: list[str] | None = None) -> int:
             from .studies.cli_study import study_command
 
             return study_command(args)
+        if args.command == "bench":
+            from .ladder.cli_bench import bench_command
+
+            return bench_command(args)
         if args.command == "validate":
             return _validate(args)
         if args.command == "verify":

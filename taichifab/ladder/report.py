@@ -1,0 +1,120 @@
+"""A ladder's report: bench.csv, bench.json, bench.md and the Pareto plot bench.png.
+
+Every file is written under a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+from .ladder import RungResult
+
+COLUMNS = ("rung", "outcome", "residual_velocity_m_s", "max_deflection_m", "decision_time_s", "energy_absorbed_J",
+           "broken_yarns", "wall_time_s", "steps", "element_count", "element_updates_per_s", "compared", "error",
+           "error_abs", "energy_error", "pareto", "overrides", "perforation_time_per_ply_s")
+
+
+def _replace(tmp: Path, path: Path) -> Path:
+    tmp.replace(path)
+    return path
+
+
+def write_csv(path: Path, results: list[RungResult]) -> Path:
+    tmp = path.with_name(f".{path.name}.partial")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        for r in results:
+            row = asdict(r)
+            row["overrides"] = " ".join(r.overrides)
+            row["perforation_time_per_ply_s"] = " ".join(f"{t:.4g}" for t in r.perforation_time_per_ply_s)
+            w.writerow([row[c] for c in COLUMNS])
+    return _replace(tmp, path)
+
+
+def write_json(path: Path, results: list[RungResult], meta: dict) -> Path:
+    tmp = path.with_name(f".{path.name}.partial")
+    rows = []
+    for r in results:
+        row = {c: getattr(r, c) for c in COLUMNS}
+        row["overrides"] = list(r.overrides)
+        rows.append(row)
+    tmp.write_text(json.dumps(dict(meta, rungs=rows), indent=2, default=float))
+    return _replace(tmp, path)
+
+
+def _quantity(r: RungResult) -> str:
+    if r.compared == "residual_velocity_m_s":
+        return f"{r.residual_velocity_m_s:.1f} m/s"
+    return f"{r.max_deflection_m * 1e3:.2f} mm, arrest {r.decision_time_s * 1e6:.0f} µs"
+
+
+def markdown(results: list[RungResult], meta: dict) -> str:
+    """The short table of bench.md: a rung a row, and the cheapest rung within 5 % of the finest."""
+    ref = next(r for r in results if r.rung == meta["reference"])
+    what = "residual velocity" if ref.compared == "residual_velocity_m_s" else "peak deflection"
+    lines = [f"# Accuracy/cost ladder: {meta['scene']} at {meta['velocity_m_s']:g} m/s", "",
+             f"Error: {what} against the finest rung, `{ref.rung}` ({_quantity(ref)}, {ref.wall_time_s:.0f} s). "
+             "Wall time: the run's time loop. *: on the Pareto front (no cheaper rung is more accurate).", "",
+             f"| rung | {what} | error | energy absorbed, J (error) | broken yarns | wall, s | steps | elements "
+             "| M element-updates/s |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.rung}{' *' if r.pareto else ''} | {_quantity(r)} | {r.error:.1%} | "
+                     f"{r.energy_absorbed_J:.3g} ({r.energy_error:.1%}) | {r.broken_yarns} | {r.wall_time_s:.0f} | "
+                     f"{r.steps} | {r.element_count} | {r.element_updates_per_s / 1e6:.2f} |")
+    close = [r for r in results if r.rung != ref.rung and r.error <= 0.05]
+    if close:
+        best = min(close, key=lambda r: r.wall_time_s)
+        lines += ["", f"`{best.rung}` is {best.error:.1%} off `{ref.rung}` at "
+                      f"{best.wall_time_s / ref.wall_time_s:.2g} of its time."]
+    else:
+        lines += ["", f"No rung comes within 5 % of `{ref.rung}`."]
+    return "\n".join(lines) + "\n"
+
+
+def pareto_plot(path: Path, results: list[RungResult], meta: dict) -> Path:
+    """Error against wall time, log axes, each rung labelled, the Pareto front drawn. The finest
+    rung (error 0) sits on the floor of the error axis, marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    errors = [r.error for r in results if r.error > 0 and math.isfinite(r.error)]
+    floor = min(errors) / 3 if errors else 1e-3
+    fig, ax = plt.subplots(figsize=(7, 4.8))
+    for r in results:
+        e = r.error if r.error > 0 and math.isfinite(r.error) else floor
+        ax.plot(r.wall_time_s, e, "o", color="C3" if r.pareto else "C0", ms=7)
+        label = r.rung + (" (finest)" if r.rung == meta["reference"] else "")
+        ax.annotate(label, (r.wall_time_s, e), textcoords="offset points", xytext=(5, 4), fontsize=8)
+    front = sorted((r for r in results if r.pareto), key=lambda r: r.wall_time_s)
+    ax.plot([r.wall_time_s for r in front], [r.error if r.error > 0 else floor for r in front], "-", color="C3",
+            lw=1, label="Pareto front")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time of the run's time loop, s")
+    what = "residual velocity" if results[0].compared == "residual_velocity_m_s" else "peak deflection"
+    ax.set_ylabel(f"error of the {what} against the finest rung")
+    ax.set_title(f"{meta['scene']} at {meta['velocity_m_s']:g} m/s: what accuracy costs", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.partial.png")
+    fig.savefig(tmp, dpi=130)
+    plt.close(fig)
+    return _replace(tmp, path)
+
+
+def write_report(out: Path, results: list[RungResult], meta: dict) -> list[Path]:
+    """bench.csv, bench.json, bench.md and bench.png in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / "bench.md"
+    tmp = md.with_name(".bench.md.partial")
+    tmp.write_text(markdown(results, meta))
+    return [write_csv(out / "bench.csv", results), write_json(out / "bench.json", results, meta),
+            _replace(tmp, md), pareto_plot(out / "bench.png", results, meta)]
