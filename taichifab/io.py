@@ -8,7 +8,7 @@ result.h5 layout (SI units, names carry units):
          config_yaml, config_hash, taichifab_version, arch, precision, wall_time_s, steps,
          energy_balance_error, element_count, node_count, notes, max_overlap_ratio (the contact's
          largest depth / contact thickness), hourglass_fraction (hourglass / internal energy at the
-         internal energy's peak)
+         internal energy's peak), projectile_hourglass_fraction (the projectile's own)
   /history/time_s (n,)
   /history/projectile/{position_m, velocity_m_s, contact_force_N} (n, 3)
   /history/energy/{ply_k, projectile}/{kinetic_J, internal_J, hourglass_J} (n,)
@@ -104,6 +104,7 @@ def write_result(out_dir: str | Path, result) -> Path:
         a["max_deflection_m"] = s["max_deflection_m"]
         a["max_overlap_ratio"] = s.get("max_overlap_ratio", 0.0)
         a["hourglass_fraction"] = s.get("hourglass_fraction", 0.0)
+        a["projectile_hourglass_fraction"] = s.get("projectile_hourglass_fraction", 0.0)
         a["notes"] = json.dumps(result.notes)
         hist = h5.create_group("history")
         for name, values in result.history.items():

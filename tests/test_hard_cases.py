@@ -17,7 +17,8 @@ CASE = HardCase("x", "a case", None)
 def test_a_case_is_held_to_every_threshold():
     assert judge(CASE, 0, GOOD, "").passed
     for key, bad, says in [("energy_balance_error", 0.03, "energy balance"), ("hourglass_fraction", 0.2, "hourglass"),
-                           ("max_overlap_ratio", 0.6, "penetration"), ("residual_velocity_m_s", float("nan"), "finite")]:
+                           ("max_overlap_ratio", 0.6, "penetration"), ("residual_velocity_m_s", float("nan"), "finite"),
+                           ("projectile_hourglass_fraction", 0.15, "projectile's hourglass")]:
         r = judge(CASE, 0, dict(GOOD, **{key: bad}), "")
         assert not r.passed and any(says in f for f in r.failures), (key, r.failures)
     # a stop at a physical limit passes only with the knob named; any other failure fails

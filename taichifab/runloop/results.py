@@ -56,7 +56,8 @@ class Summary:
     contact's largest penetration over the contact thickness, depth / (h_node + h_segment), over
     the run (0 without self-contact); hourglass_fraction: the hourglass energy over the internal
     energy (fabric and projectile) at the sample where the internal energy peaked, - (how much of
-    the deformation the hourglass springs, not the elements, carried).
+    the deformation the hourglass springs, not the elements, carried); projectile_hourglass_fraction
+    the same for the projectile alone (its hexahedra; 0 for a rigid one).
     """
 
     impact_velocity_m_s: float
@@ -86,6 +87,7 @@ class Summary:
     contact_lists_per_node: float = 0.0
     max_overlap_ratio: float = 0.0
     hourglass_fraction: float = 0.0
+    projectile_hourglass_fraction: float = 0.0
 
 
 @dataclass
@@ -215,6 +217,8 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         contact_lists_per_node=surface.lists_built / max(m.node_count, 1) if surface is not None else 0.0,
         max_overlap_ratio=float(surface.max_overlap_ratio[None]) if surface is not None else 0.0,
         hourglass_fraction=hourglass_fraction(history),
+        projectile_hourglass_fraction=_peak_ratio(history["energy/projectile/hourglass_J"],
+                                                  history["energy/projectile/internal_J"]),
     )
 
 
@@ -224,11 +228,16 @@ def hourglass_fraction(history: History) -> float:
     internal = np.asarray(history["energy/projectile/internal_J"], dtype=float).copy()
     for k in range(history.ply_count):
         internal += history[f"energy/ply_{k + 1}/internal_J"]
-    hourglass = np.asarray(history["energy/hourglass_J"], dtype=float)
+    return _peak_ratio(history["energy/hourglass_J"], internal)
+
+
+def _peak_ratio(hourglass, internal) -> float:
+    """hourglass / internal at the sample of the largest internal energy (0 if it never rose)."""
+    internal = np.asarray(internal, dtype=float)
     if internal.size == 0 or not np.max(internal) > 0.0:
         return 0.0
     peak = int(np.argmax(internal))
-    return float(hourglass[peak] / internal[peak])
+    return float(np.asarray(hourglass, dtype=float)[peak] / internal[peak])
 
 
 def summary_dict(summary: Summary) -> dict:

@@ -9,7 +9,8 @@ user would (``python -m taichifab run ... --json``, one process per case), and h
   message naming the knob (never a traceback, never a silent NaN);
 - the energy balance closes within 2 % of the initial energy (eroded, frictional, contact and
   hourglass energy accounted);
-- the hourglass energy is at most 10 % of the internal energy (at the internal energy's peak);
+- the hourglass energy is at most 10 % of the internal energy (at the internal energy's peak),
+  the whole model's and the projectile's own (a deforming steel cylinder);
 - the largest contact penetration is at most half the contact thickness (max_overlap_ratio);
 - the contact candidate lists never overflowed (an overflow stops a run with exit status 3).
 
@@ -157,6 +158,7 @@ def judge(case: HardCase, status: int, summary: dict | None, message: str) -> Ha
     f["residual_velocity_m_s"] = float(summary["residual_velocity_m_s"])
     f["energy_balance_error"] = float(summary["energy_balance_error"])
     f["hourglass_fraction"] = float(summary.get("hourglass_fraction", 0.0))
+    f["projectile_hourglass_fraction"] = float(summary.get("projectile_hourglass_fraction", 0.0))
     f["max_overlap_ratio"] = float(summary.get("max_overlap_ratio", 0.0))
     f["eroded_elements"] = int(sum(summary.get("eroded_per_ply") or []))
     f["steps"] = int(summary["steps"])
@@ -167,6 +169,9 @@ def judge(case: HardCase, status: int, summary: dict | None, message: str) -> Ha
         result.failures.append(f"energy balance error {f['energy_balance_error']:.3%} > {ENERGY_BALANCE_LIMIT:.0%}")
     if not f["hourglass_fraction"] <= HOURGLASS_LIMIT:
         result.failures.append(f"hourglass energy {f['hourglass_fraction']:.1%} of internal > {HOURGLASS_LIMIT:.0%}")
+    if not f["projectile_hourglass_fraction"] <= HOURGLASS_LIMIT:
+        result.failures.append(f"the projectile's hourglass energy {f['projectile_hourglass_fraction']:.1%} of its "
+                               f"internal > {HOURGLASS_LIMIT:.0%}")
     if not f["max_overlap_ratio"] <= OVERLAP_LIMIT:
         result.failures.append(f"contact penetration {f['max_overlap_ratio']:.2f} of the contact thickness "
                                f"> {OVERLAP_LIMIT}")
