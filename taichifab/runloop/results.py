@@ -252,7 +252,7 @@ def summary_line(result: RunResult) -> str:
         s.get("projectile_kind"), "")
     tgt = result.loaded.scene.target
     plies = f"{tgt.plies} {'ply' if tgt.plies == 1 else 'plies'} of {tgt.fabric.name}"
-    return (f"{result.loaded.scene.name} ({plies}; {s.get('projectile', '')}, {kind}): impact "
+    return (f"{result.loaded.scene.name}: {plies}, {s.get('projectile', '')} ({kind}): impact "
             f"{s['impact_velocity_m_s']:.1f} m/s -> residual "
             f"{s['residual_velocity_m_s']:.1f} m/s, {s['outcome']}, "
             f"{sum(s['eroded_per_ply'])} eroded elements, "
