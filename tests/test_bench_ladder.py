@@ -15,6 +15,10 @@ from taichifab.ladder.spec import Ladder, Rung, default_ladder, ladder_from_opti
 
 from conftest import TINY
 
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def test_rungs_parse_and_bad_ones_name_the_option():
     assert parse_rung("fine:target.element_size_mm=0.25,solver.precision=f64") == Rung(
@@ -38,6 +42,26 @@ def test_default_ladders_end_on_their_finest_rung():
     assert "2x3 rigid mesh" not in [r.name for r in default_ladder(load_config("configs/yu_single_ply.yaml").scene).rungs]
     chosen = ladder_from_options(load_config(None).scene, ["a:target.element_size_mm=1", "b:"], None)
     assert chosen.reference == "b"
+
+
+def test_a_scene_bench_block_is_its_ladder_and_leaves_the_run_keys_alone(tmp_path):
+    from taichifab.studies.api import RunRequest
+
+    text = (tmp_path / "s.yaml")
+    base = (ROOT / "configs" / "yu_single_ply.yaml").read_text()
+    text.write_text(base + "bench:\n  rungs:\n    - {name: coarse, set: {target.meso.elements_across: 2}}\n"
+                           "    - {name: fine, set: {target.meso.elements_across: 4, solver.precision: f64}}\n"
+                           "  velocity_m_s: 100\n")
+    scene = load_config(text).scene
+    ladder = ladder_from_options(scene, None, None)
+    assert [r.name for r in ladder.rungs] == ["coarse", "fine"] and ladder.reference == "fine"
+    assert ladder.rungs[1].overrides == ("target.meso.elements_across=4", "solver.precision=f64")
+    assert ladder_from_options(scene, ["x:"], None).reference == "x"  # --rung wins
+    # the block is not physics: the runs of the scene keep their store keys
+    assert RunRequest(str(text), (), 100.0).key() == RunRequest(str(ROOT / "configs" / "yu_single_ply.yaml"), (),
+                                                                  100.0).key()
+    with pytest.raises(ConfigError, match="bench.rungs"):
+        load_config(text, ["bench.rungs=[]"])
 
 
 def _result(name, wall, residual, perforated=True, energy=1.0):

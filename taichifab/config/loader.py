@@ -52,9 +52,10 @@ class LoadedScene:
         return config_hash(yaml.safe_dump(physics, sort_keys=True, default_flow_style=False))
 
 
-NOT_PHYSICS = ("name", "description", "fidelity", "fidelities", "checks")
+NOT_PHYSICS = ("name", "description", "fidelity", "fidelities", "checks", "bench")
 """Scene keys outside the simulation: labels, the fidelity tables (the chosen one is already
-applied to the keys it names) and the expectations of ``taichifab run --check``."""
+applied to the keys it names), the expectations of ``taichifab run --check`` and the ladder of
+``taichifab bench`` (each rung's own keys are applied to the run's scene)."""
 
 
 def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -> LoadedScene:

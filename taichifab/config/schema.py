@@ -329,6 +329,23 @@ class Check(Strict):
         default=None, gt=0, description="the run (of a velocity list) it applies to; null = every run")
 
 
+class BenchRung(Strict):
+    """One rung of a scene's accuracy/cost ladder (``taichifab bench``)."""
+
+    name: str = Field(min_length=1, description="the rung's label")
+    set: dict[str, Any] = Field(default_factory=dict,
+                                description="dotted keys and values applied on top of the scene (like --set)")
+
+
+class Bench(Strict):
+    """The scene's own accuracy/cost ladder for ``taichifab bench`` (docs/bench.md); --rung wins."""
+
+    rungs: list[BenchRung] = Field(min_length=1, description="the rungs, cheapest first")
+    reference: Optional[str] = Field(default=None, description="the finest rung's name; null = the last rung")
+    velocity_m_s: Optional[float] = Field(default=None, gt=0, le=3000,
+                                          description="impact velocity of the ladder, m/s; null = projectile.velocity_m_s")
+
+
 class Scene(Strict):
     """A complete scene."""
 
@@ -346,6 +363,7 @@ class Scene(Strict):
     contact: Contact = Field(default_factory=Contact)
     solver: Solver = Field(default_factory=Solver)
     output: Output = Field(default_factory=Output)
+    bench: Optional[Bench] = Field(default=None, description="the scene's accuracy/cost ladder (taichifab bench)")
 
     @model_validator(mode="after")
     def _twist_needs_one_point_quads(self):

@@ -27,7 +27,10 @@ def bench_command(args) -> int:
             load_config(args.config, list(args.overrides) + list(rung.overrides))
         except ConfigError as err:
             raise ConfigError([(f"--rung {rung.name}: {p}", m) for p, m in err.problems]) from None
-    velocity = float(args.velocity) if args.velocity is not None else loaded.scene.projectile.velocity_m_s
+    bench = loaded.scene.bench
+    velocity = (float(args.velocity) if args.velocity is not None
+                else bench.velocity_m_s if bench is not None and bench.velocity_m_s is not None
+                else loaded.scene.projectile.velocity_m_s)
     if not velocity > 0:
         raise ConfigError([("--velocity", f"must be positive, m/s; got {velocity:g}")])
     out = prepare_out_dir(args.out or Path("out") / f"bench_{loaded.scene.name}")

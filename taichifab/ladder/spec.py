@@ -3,8 +3,9 @@
 A rung is a name and ``--set`` overrides applied on top of the scene (and of the user's own
 ``--set``). The finest rung, the one every other rung's error is measured against, is named by
 the ladder (default: its last rung). A ladder is given on the command line, one ``--rung
-NAME:KEY=VALUE,KEY=VALUE`` each (``NAME:`` alone: the scene as it is), or a default ladder is
-chosen by the scene's model (:func:`default_ladder`).
+NAME:KEY=VALUE,KEY=VALUE`` each (``NAME:`` alone: the scene as it is), or by the scene's own
+``bench:`` block (``rungs: [{name, set: {KEY: VALUE}}]``, ``reference``, ``velocity_m_s``), or a
+default ladder is chosen by the scene's model (:func:`default_ladder`).
 
 Importing this module never imports Taichi.
 """
@@ -85,11 +86,29 @@ def default_ladder(scene) -> Ladder:
     return Ladder(tuple(rungs), "6x7")
 
 
+def _override(key: str, value) -> str:
+    """A --set item for a dotted key and a YAML value (a scene's bench block)."""
+    import yaml
+
+    if isinstance(value, str):
+        return f"{key}={value}"
+    text = yaml.safe_dump(value, default_flow_style=True).strip()
+    return f"{key}={text.removesuffix('...').strip()}"  # a scalar's dump ends with the document end mark
+
+
+def scene_ladder(scene) -> Ladder | None:
+    """The ladder of the scene's own ``bench:`` block, or None without one."""
+    if scene.bench is None:
+        return None
+    rungs = tuple(Rung(r.name, tuple(_override(k, v) for k, v in r.set.items())) for r in scene.bench.rungs)
+    return Ladder(rungs, scene.bench.reference or rungs[-1].name)
+
+
 def ladder_from_options(scene, rung_texts: list[str] | None, reference: str | None) -> Ladder:
-    """The ladder of ``--rung`` items (default: :func:`default_ladder`), finest ``reference``
-    (default: the last rung, or the default ladder's own)."""
+    """The ladder of ``--rung`` items, else of the scene's ``bench:`` block, else
+    :func:`default_ladder`; finest ``reference`` (default: the last rung, or the ladder's own)."""
     if rung_texts:
         rungs = tuple(parse_rung(t) for t in rung_texts)
         return Ladder(rungs, reference or rungs[-1].name)
-    ladder = default_ladder(scene)
+    ladder = scene_ladder(scene) or default_ladder(scene)
     return Ladder(ladder.rungs, reference or ladder.reference)
