@@ -76,3 +76,15 @@ KNOWN_FAILURES = {
 def test_hard_cases_pass(case):
     r = run_case(case, "small")
     assert r.passed, (r.failures, r.figures, r.message)
+
+
+@pytest.mark.parametrize("size", ["small", "full"])
+def test_every_case_is_a_valid_scene_at_both_sizes(size):
+    from taichifab.build import build
+    from taichifab.config import load_config
+    from taichifab.verification.hard import CONFIGS
+
+    for case in CASES:
+        loaded = load_config(CONFIGS / case.scene if case.scene else None, case.overrides(size))
+        if size == "small":
+            build(loaded.scene)  # the small meshes build in seconds; the full ones are left to the run
