@@ -22,7 +22,6 @@ threshold to loosen (README, "Hard cases").
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
@@ -190,10 +189,9 @@ def run_case(case: HardCase, size: str = "small", arch: str = "cpu", threads: in
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0
-    summary = None
-    if proc.returncode == 0:
-        lines = proc.stdout.strip().splitlines()
-        summary = json.loads(lines[-1]) if lines else None
+    from ..studies.executor import summary_of
+
+    summary = summary_of(proc.stdout) if proc.returncode == 0 else None
     said = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
     message = next((ln for ln in reversed(said) if ln.startswith("taichifab:")), said[-1] if said else "")
     if "Traceback" in proc.stderr:
