@@ -9,7 +9,8 @@ handler launching its own kernels:
   v^{n+1/2} = v^{n-1/2} + a^n (dt^{n-1/2} + dt^{n+1/2}) / 2,  x^{n+1} = x^n + dt^{n+1/2} v^{n+1/2}
   -> blocks after the update (the rigid meshed projectile, rigid_body.py) -> contact travel ->
   analytic projectile and clock.
-dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step), the quads' part lowered by the
+dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step), at most the contact's penetration
+bound L / |v_projectile| (timestep.py), the quads' part lowered by the
 bending hinges' highest frequency to 2 / sqrt(omega_m^2 + omega_b^2) (elements/hinge.py). In the deterministic mode
 (solver.deterministic) the shared sums go to integer accumulators (fixed_point.py): the forces
 are settled after the contact handlers, the energy accounts after each energy step. Energies are evaluated at
@@ -29,15 +30,14 @@ from .fixed_point import (FORCE_UNIT_N, add_energy, add_part, from_fixed, set_pa
                           settle_forces)
 from .geometry.mesh import BoundaryKind
 from .model import Model, block_types
-from .state import HUGE_TIME_STEP, State
+from .state import State
+from .timestep import HUGE_TIME_STEP, gather_projectile_node_speed, planned_time_step, set_contact_step
 
 
 @ti.func
 def next_time_step(model: ti.template(), state: ti.template(), fixed: ti.template()):
-    dt = state.dt_stable[None] * model.time_step_safety
-    if ti.static(fixed):
-        dt = model.fixed_time_step
-    return dt
+    """dt^{n+1/2}, s (timestep.planned_time_step)."""
+    return planned_time_step(model, state, fixed)
 
 
 @ti.kernel
@@ -103,6 +103,7 @@ def advance_clock(model: ti.template(), state: ti.template(), fixed: ti.template
                   projectile: ti.template(), projectile_mass: ti.f64, projectile_part: ti.i32,
                   want_energy: ti.i32):
     """Move the rigid projectile (if any), advance time and reset the per-step reductions."""
+    gather_projectile_node_speed(model, state)
     for _ in range(1):
         dt_new = next_time_step(model, state, fixed)
         dt_old = state.dt_prev[None]
@@ -125,11 +126,15 @@ def advance_clock(model: ti.template(), state: ti.template(), fixed: ti.template
             state.projectile_force[None] = ti.Vector([0.0, 0.0, 0.0], ti.f64)
         if ti.static(fixed):
             ti.atomic_max(state.dt_ratio_max[None], dt_new / state.dt_stable[None])
+        if ti.static(not fixed and model.contact_step_length > 0.0):
+            if dt_new < state.dt_stable[None] * model.time_step_safety:
+                state.contact_bound_steps[None] += 1
         state.time[None] += ti.f64(dt_new)
         state.dt[None] = dt_new
         state.dt_prev[None] = dt_new
         state.dt_stable[None] = HUGE_TIME_STEP
         state.step[None] += 1
+        set_contact_step(model, state)
 
 
 class Integrator:

@@ -7,8 +7,9 @@ result.h5 layout (SI units, names carry units):
   attrs: impact_velocity_m_s, residual_velocity_m_s, perforated, outcome, decision_time_s,
          config_yaml, config_hash, taichifab_version, arch, precision, wall_time_s, steps,
          energy_balance_error, element_count, node_count, notes, max_overlap_ratio (the contact's
-         largest depth / contact thickness), hourglass_fraction (hourglass / internal energy at the
-         internal energy's peak), projectile_hourglass_fraction (the projectile's own)
+         largest depth / contact thickness; max_overlap_ratio_projectile: of the projectile's pairs), hourglass_fraction (hourglass / internal energy at the
+         internal energy's peak), projectile_hourglass_fraction (the projectile's own),
+         contact_bound_steps (steps the contact's penetration bound shortened: timestep.py)
   /history/time_s (n,)
   /history/projectile/{position_m, velocity_m_s, contact_force_N} (n, 3)
   /history/energy/{ply_k, projectile}/{kinetic_J, internal_J, hourglass_J} (n,)
@@ -103,8 +104,10 @@ def write_result(out_dir: str | Path, result) -> Path:
         a["projectile_kind"] = s.get("projectile_kind", "")
         a["max_deflection_m"] = s["max_deflection_m"]
         a["max_overlap_ratio"] = s.get("max_overlap_ratio", 0.0)
+        a["max_overlap_ratio_projectile"] = s.get("max_overlap_ratio_projectile", 0.0)
         a["hourglass_fraction"] = s.get("hourglass_fraction", 0.0)
         a["projectile_hourglass_fraction"] = s.get("projectile_hourglass_fraction", 0.0)
+        a["contact_bound_steps"] = s.get("contact_bound_steps", 0)
         a["notes"] = json.dumps(result.notes)
         hist = h5.create_group("history")
         for name, values in result.history.items():

@@ -24,10 +24,13 @@ from .homogenise import MembraneProps
 
 @dataclass(frozen=True)
 class ContactParams:
-    """friction: Coulomb coefficient, -; penalty_scale: k = scale m / dt^2, -."""
+    """friction: Coulomb coefficient, -; penalty_scale: k = scale m / dt^2, -; penetration_limit:
+    the largest penetration aimed at, a fraction of the contact thickness (None: the step is not
+    bounded by the contact; timestep.contact_step_length)."""
 
     friction: float
     penalty_scale: float
+    penetration_limit: float | None = None
 
 
 def block_types() -> dict:
@@ -58,7 +61,8 @@ class Model:
     Projectile: projectile_shape (analytic RigidShape, Python) or solid (SolidProjectile), mass
       projectile_mass kg; solid_faces (F, 4) a meshed projectile's surface for the contact;
       moving_node_count: nodes the central-difference update moves (a rigid body places its own).
-    Solver constants: time_step_safety -, fixed_time_step s (0 = computed), contact params.
+    Solver constants: time_step_safety -, fixed_time_step s (0 = computed), contact params;
+      contact_step_length m (0: none): the step is at most this over the projectile's speed.
     """
 
     def __init__(self, mesh: FabricMesh, materials: list[MembraneProps], quad_material: np.ndarray,
@@ -97,6 +101,9 @@ class Model:
         self.quad_mass_np = quad_plan_.mass if quad_plan_ else np.zeros(0)
         self.hex_reference = hex_reference(solid.mesh.nodes, solid.mesh.hexes) if solid is not None else None
         self._load_nodes(mesh, quad_plan_, solid_nodes)
+        from .timestep import contact_step_length
+        self.contact_step_length = (contact_step_length(contact, self.node_half_thickness_np[:mesh.node_count])
+                                    if has_projectile and features.has_contact else 0.0)
 
         self.quads = self.hinges = self.hexes = self.rigid_body = None
         builders = dict(membrane_quad=lambda: self._quad_block(quad_plan_, features),

@@ -19,6 +19,7 @@ import numpy as np
 from . import backend
 from .backend import ti
 from .fixed_point import FORCE_UNIT_N, TORQUE_UNIT_N_M, add_energy, add_part, from_fixed, set_part, to_fixed
+from .timestep import planned_time_step
 
 
 @ti.data_oriented
@@ -88,10 +89,7 @@ def rotation_from_vector(theta):
 @ti.func
 def _next_step(model: ti.template(), state: ti.template(), fixed: ti.template()):
     """dt^{n+1/2}, s (f64), as the integrator's next_time_step takes it."""
-    dt_new = ti.f64(state.dt_stable[None] * model.time_step_safety)
-    if ti.static(fixed):
-        dt_new = ti.f64(model.fixed_time_step)
-    return dt_new
+    return ti.f64(planned_time_step(model, state, fixed))
 
 
 @ti.kernel

@@ -11,8 +11,7 @@ from . import backend
 from .backend import ti
 from .fixed_point import FixedSums
 from .model import Model
-
-HUGE_TIME_STEP = 1.0  # s; "no element has reported a stable step yet"
+from .timestep import HUGE_TIME_STEP
 
 
 @ti.data_oriented
@@ -33,7 +32,9 @@ class State:
       quad_strain_energy (E,) J, written on failure: the energy moved to the eroded account.
     Projectile: projectile_pos, projectile_vel (3,) m, m/s; projectile_force (3,) N being
       accumulated; projectile_force_last (3,) N of the last completed step.
-    Clock: time (f64) s; dt, dt_prev, dt_stable s; step; dt_ratio_max (fixed step / stable).
+    Clock: time (f64) s; dt, dt_prev, dt_stable s; step; dt_ratio_max (fixed step / stable);
+    dt_contact s, the contact's bound on the next step, contact_bound_steps (steps it set) and
+    projectile_node_speed m/s (timestep.py).
     Energy accounts, f64, J: part_kinetic, part_internal, part_hourglass (P parts: plies then
       projectile; filled on energy steps only); part_momentum (P, 3) momentum at t^n, kg m/s;
       contact_work (work done by contact forces on all bodies, cumulative), friction_work
@@ -82,6 +83,10 @@ class State:
         self.dt = ti.field(real, shape=())
         self.dt_prev = ti.field(real, shape=())
         self.dt_stable = ti.field(real, shape=())
+        self.dt_contact = ti.field(real, shape=())  # the contact's bound on the next step (timestep.py)
+        self.contact_bound_steps = ti.field(ti.i32, shape=())  # steps the contact's bound set
+        self.projectile_node_speed = ti.field(real, shape=())  # its fastest node's speed this step, m/s
+        self._contact_step_length = float(getattr(model, "contact_step_length", 0.0))
         self.dt_ratio_max = ti.field(real, shape=())
         self.step = ti.field(ti.i32, shape=())
         self.part_kinetic = ti.field(ti.f64, shape=p)
@@ -107,11 +112,16 @@ class State:
             counts = np.bincount(model.mesh.quad_conn.ravel(), minlength=n).astype(np.int32)[:n]
             backend.load(self.node_live_elems, counts)
         self.dt_stable[None] = HUGE_TIME_STEP
+        self.dt_contact[None] = HUGE_TIME_STEP
 
     def set_projectile(self, position, velocity) -> None:
         """Initial projectile centre (m) and velocity (m/s)."""
         self.projectile_pos[None] = list(map(float, position))
         self.projectile_vel[None] = list(map(float, velocity))
+        # the contact's bound on the first step, as timestep.set_contact_step sets it after each
+        speed = float(np.linalg.norm(velocity))
+        length = self._contact_step_length
+        self.dt_contact[None] = min(length / speed, HUGE_TIME_STEP) if length > 0.0 and speed > 0.0 else HUGE_TIME_STEP
 
     def set_solid_velocity(self, model, velocity) -> None:
         """Give every node of a meshed projectile the velocity (3,) m/s (fabric at rest)."""

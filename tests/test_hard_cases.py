@@ -25,6 +25,11 @@ def test_a_case_is_held_to_every_threshold():
     assert judge(CASE, 3, None, "taichifab: NaN/inf ...; lower solver.time_step_safety").passed
     assert not judge(CASE, 3, None, "taichifab: something broke").passed
     assert not judge(CASE, 1, None, "Traceback ...").passed
+    # a scene that must be refused passes only when it is, naming the key
+    refused = HardCase("y", "a bad scene", None, refused_key="target.ply_gap_mm")
+    assert judge(refused, 2, None, "taichifab: config error: target.ply_gap_mm: Input should be >= 0").passed
+    assert not judge(refused, 0, GOOD, "").passed
+    assert not judge(refused, 2, None, "taichifab: config error: target.plies: ...").passed
 
 
 def test_the_suite_names_its_cases_and_refuses_unknown_ones():
@@ -56,21 +61,27 @@ def test_verify_hard_writes_the_json(tmp_path, capsys):
 
 
 # The cases that fail today, each for a reason in docs/hard_cases.md: bugs to fix, not thresholds
-# to loosen. strict: a case that starts passing fails here until it is taken off the list.
-PENETRATION = "the penalty lets yarn-edge nodes reach the projectile face (docs/hard_cases.md)"
-HOURGLASS = "and the hourglass energy passes 10 % of the internal energy (docs/hard_cases.md)"
+# to loosen. strict: a case that starts passing fails here until it is taken off the list; the
+# few within a hair of a bound on the second run (MARGINAL) are not strict, since a run on two
+# threads sums its forces in a varying order and can land either side.
+PENETRATION = "load-driven penetration at the projectile's edges or between plies (docs/hard_cases.md)"
+HOURGLASS = "the fabric's one-point quads' hourglass energy passes 10 % of the internal (docs/hard_cases.md)"
+PROJECTILE_HOURGLASS = "the elastic projectile's one-point hexahedra's hourglass energy passes 10 % (docs/hard_cases.md)"
 KNOWN_FAILURES = {
-    "hypervelocity_1500": f"{PENETRATION} {HOURGLASS}", "hypervelocity_3000": PENETRATION,
-    "cone_on_crossing": PENETRATION, "cone_on_node": PENETRATION, "obliquity_45": f"{PENETRATION} {HOURGLASS}",
-    "obliquity_70": PENETRATION, "yaw_20_fsp": PENETRATION, "edge_impact": PENETRATION, "plies_20": PENETRATION,
-    "friction_0": f"{PENETRATION} {HOURGLASS}", "friction_1": PENETRATION,
-    "strength_0_3": f"{PENETRATION} {HOURGLASS}", "strength_10": PENETRATION,
-    "coarsest_yarn_mesh": f"{PENETRATION} {HOURGLASS}", "elastic_rcc_30_900": f"{PENETRATION} {HOURGLASS}",
+    "hypervelocity_1500": HOURGLASS, "hypervelocity_3000": PENETRATION,
+    "cone_on_crossing": PROJECTILE_HOURGLASS, "cone_on_node": PROJECTILE_HOURGLASS,
+    "obliquity_45": PROJECTILE_HOURGLASS, "obliquity_70": f"{PENETRATION}; {HOURGLASS}; {PROJECTILE_HOURGLASS}",
+    "yaw_20_fsp": PENETRATION, "edge_impact": HOURGLASS, "plies_20": PENETRATION,
+    "friction_0": f"{HOURGLASS}; {PROJECTILE_HOURGLASS}", "strength_0_3": HOURGLASS,
+    "strength_10": f"{PENETRATION}; {PROJECTILE_HOURGLASS}", "coarsest_yarn_mesh": HOURGLASS,
+    "elastic_rcc_30_900": HOURGLASS,
 }
+MARGINAL = {"hypervelocity_3000", "obliquity_45", "yaw_20_fsp"}  # 0.51, 10.1 %, 0.53 on the second run
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.xfail(reason=KNOWN_FAILURES[c.name], strict=True))
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.xfail(reason=KNOWN_FAILURES[c.name],
+                                                                         strict=c.name not in MARGINAL))
                                   if c.name in KNOWN_FAILURES else c for c in select(cost="slow")],
                          ids=lambda c: c.name)
 def test_hard_cases_pass(case):
@@ -85,6 +96,10 @@ def test_every_case_is_a_valid_scene_at_both_sizes(size):
     from taichifab.verification.hard import CONFIGS
 
     for case in CASES:
+        if case.refused_key is not None:  # a scene that must be refused, naming its key
+            with pytest.raises(ConfigError, match=case.refused_key.replace(".", r"\.")):
+                load_config(CONFIGS / case.scene if case.scene else None, case.overrides(size))
+            continue
         loaded = load_config(CONFIGS / case.scene if case.scene else None, case.overrides(size))
         if size == "small":
             build(loaded.scene)  # the small meshes build in seconds; the full ones are left to the run

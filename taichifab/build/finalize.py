@@ -47,7 +47,8 @@ def _model(built: BuiltScene):
         hourglass_coefficient=sv.hourglass_coefficient,
         projectile=body if isinstance(body, RigidShape) else None,
         solid=body if isinstance(body, SolidProjectile) else None,
-        contact=ContactParams(built.contact.friction, built.contact.penalty_scale),
+        contact=ContactParams(built.contact.friction, built.contact.penalty_scale,
+                              built.contact.penetration_limit),
         time_step_safety=sv.time_step_safety, fixed_time_step=sv.fixed_time_step, bending_scale=sv.bending_scale,
         hourglass_out_of_plane=sv.hourglass_out_of_plane)
 

@@ -36,7 +36,8 @@ class ContactSettings:
 
     friction: Coulomb coefficient, -; penalty_scale: k = scale m / dt^2, -; candidates_per_node:
     capacity of each node's candidate list (None: estimated from the mesh); search_margin: m
-    (None: from the mesh). Who may touch whom is the contact identity
+    (None: from the mesh); penetration_limit: the largest penetration aimed at, a fraction of the
+    contact thickness, that bounds the time step (None: no bound). Who may touch whom is the contact identity
     (contact.identity), made in build.finalize once the projectile's faces are numbered.
     """
 
@@ -44,6 +45,7 @@ class ContactSettings:
     penalty_scale: float
     candidates_per_node: int | None
     search_margin: float | None
+    penetration_limit: float | None = None
 
 
 def solver_settings(scene) -> SolverSettings:
@@ -63,4 +65,5 @@ def contact_settings(scene) -> ContactSettings:
     c = scene.contact
     return ContactSettings(
         friction=c.friction, penalty_scale=c.penalty_scale, candidates_per_node=c.candidates_per_node,
-        search_margin=None if c.search_margin_mm is None else c.search_margin_mm * 1e-3)
+        search_margin=None if c.search_margin_mm is None else c.search_margin_mm * 1e-3,
+        penetration_limit=c.penetration_limit)

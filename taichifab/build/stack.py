@@ -59,22 +59,23 @@ def target_stack(scene, materials: list, diameter: float | None) -> Stack:
     ``diameter`` (m); ``materials``: build.materials.target_materials (thicknesses, m)."""
     tgt = scene.target
     size = tgt.size_mm * 1e-3
+    gap = tgt.ply_gap_mm * 1e-3
     if tgt.model == "macro":
         h = tgt.element_size_mm * 1e-3
         if size / h > MAX_MACRO_ELEMENTS_PER_SIDE:
             raise ConfigError([("target.element_size_mm", "more than 4000 elements along a side; raise it")])
-        return Stack(ply_stack(tgt.plies, materials[0].thickness, size=size, element_size=h,
+        return Stack(ply_stack(tgt.plies, materials[0].thickness + gap, size=size, element_size=h,
                                clamp_kind=tgt.clamp.kind, clamp_diameter=diameter))
     spec = meso_weave_spec(tgt)
     if tgt.model == "meso":
         if size / spec.span * tgt.meso.elements_per_span > MAX_YARN_ELEMENTS:
             raise ConfigError([("target.size_mm", "more than 20000 elements along a yarn; lower it or "
                                                   "target.meso.elements_per_span")])
-        mesh, ends = woven_stack(spec, tgt.plies, size, tgt.clamp.kind, diameter)
+        mesh, ends = woven_stack(spec, tgt.plies, size, tgt.clamp.kind, diameter, gap)
         return Stack(mesh, yarn_end_nodes=ends)
     width = cross_width(scene)
     mesh, layout = multiscale_stack(spec, tgt.plies, size, width, tgt.element_size_mm * 1e-3,
-                                    materials[-1].thickness, tgt.clamp.kind, diameter)
+                                    materials[-1].thickness, tgt.clamp.kind, diameter, gap)
     return Stack(mesh, layout)
 
 
@@ -99,15 +100,16 @@ def ply_spacing(spec: WeaveSpec) -> float:
 
 
 def multiscale_stack(spec: WeaveSpec, plies: int, size: float, width: float, membrane_size: float,
-                     membrane_thickness: float, clamp_kind: str, diameter: float | None):
+                     membrane_thickness: float, clamp_kind: str, diameter: float | None, gap: float = 0.0):
     """Multi-scale plies (geometry.multiscale) stacked at the weave's thickness, clamps applied:
     circular: nodes outside the aperture fixed; four_edges / two_edges: nodes on the square's
     edges (all / those at x = +-size/2) fixed. A circular clamp keeps a square one span wider
     than the aperture and drops the elements with every node clamped (they never move).
-    Lengths m (membrane_size: the corners' element size). Returns (mesh, layout counts)."""
+    Lengths m (membrane_size: the corners' element size; gap: between the plies). Returns (mesh,
+    layout counts)."""
     from ..geometry.multiscale import multiscale_ply
 
-    spacing = ply_spacing(spec)
+    spacing = ply_spacing(spec) + gap
     meshes, info = [], {}
     if clamp_kind == "circular":
         size = min(size, diameter + 2.0 * spec.span)
@@ -147,16 +149,17 @@ def _clamp_multiscale_edges(mesh: FabricMesh, spec: WeaveSpec, clamp_kind: str) 
     mesh.node_boundary[edge] = BoundaryKind.FIXED
 
 
-def woven_stack(spec: WeaveSpec, plies: int, size: float, clamp_kind: str, diameter: float | None):
+def woven_stack(spec: WeaveSpec, plies: int, size: float, clamp_kind: str, diameter: float | None,
+                gap: float = 0.0):
     """Yarn-level plies stacked at the weave's own thickness, with the clamp applied.
 
     circular: the patch is a disc one span wider than the aperture, nodes outside fixed;
     four_edges / two_edges: the yarn ends on the square's edges (all / the warp's) are fixed.
-    Plies are spaced by the weave's own thickness, so stacked plies start just touching.
-    Lengths m. Returns (mesh, the clamped yarn-end node ids of the stack, int64).
+    Plies are spaced by the weave's own thickness plus ``gap`` (0: stacked plies start just
+    touching). Lengths m. Returns (mesh, the clamped yarn-end node ids of the stack, int64).
     """
     meshes, ends = [], []
-    spacing = ply_spacing(spec)
+    spacing = ply_spacing(spec) + gap
     offset = 0
     for k in range(plies):
         if clamp_kind == "circular":

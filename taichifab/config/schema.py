@@ -155,6 +155,11 @@ class Target(Strict):
     model: Literal["macro", "meso", "multiscale"] = Field(
         default="macro", description="ply model: macro membrane, full meso yarns, or multi-scale")
     plies: int = Field(default=1, ge=1, le=100, description="number of plies")
+    ply_gap_mm: float = Field(
+        default=0.0, ge=0, le=10,
+        description="gap between neighbouring plies, mm: 0 (the default) stacks them touching, as armour "
+                    "packs are; plies never start interpenetrated (a negative gap is refused: the contact "
+                    "would push them apart with energy the balance never held)")
     size_mm: float = Field(gt=0, le=2000, description="side of the square ply, mm")
     element_size_mm: float = Field(
         default=0.5, gt=0.01, le=20,
@@ -248,6 +253,14 @@ class Contact(Strict):
                     "0.5, the stiffest the element step keeps stable with margin, is the default because "
                     "the onset of yarn failure converges in it (docs/verification.md, section 2d); the "
                     "strength calibrations hold for it")
+    penetration_limit: Optional[float] = Field(
+        default=0.4, gt=0, le=1,
+        description="largest contact penetration aimed at, as a fraction of the contact thickness: the time "
+                    "step is held to limit / (1 + 1/sqrt(penalty_scale)) x the fabric's thinnest contact half "
+                    "thickness / the projectile's speed (a node struck at that speed enters up to v dt deep, "
+                    "then the penalty spring compresses v dt / sqrt(penalty_scale) more); binds only while the "
+                    "projectile is fast for the mesh; null = the element step alone "
+                    "(docs/hard_cases.md, penetration)")
     candidates_per_node: Optional[int] = Field(
         default=None, ge=4, le=512,
         description="capacity of each node's candidate-segment list in the single-surface contact; "

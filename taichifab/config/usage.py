@@ -41,6 +41,8 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
     else:
         add(_set(tgt, "target", {"membrane_strength_scale"}),
             "the multi-scale ply's membrane corners do not fail (the yarns of the cross do)")
+    if tgt.plies == 1:
+        add(_set(tgt, "target", {"ply_gap_mm"}), "a single ply has no gap to another")
     if tgt.clamp.kind != "circular":
         add(_set(tgt.clamp, "target.clamp", {"diameter_mm"}), f"a '{tgt.clamp.kind}' clamp has no diameter")
     meshed = uses_mesh(p)
@@ -58,6 +60,7 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
         add(_set(p, "projectile", {"edge_fillet_mm"}), "only the rcc's flat nose has an edge fillet")
     if scene.solver.time_step_us is not None:
         add(_set(scene.solver, "solver", {"time_step_safety"}), "solver.time_step_us fixes the step")
+        add(_set(scene.contact, "contact", {"penetration_limit"}), "solver.time_step_us fixes the step")
     return out
 
 

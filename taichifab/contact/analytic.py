@@ -9,6 +9,7 @@ opposite of every nodal force.
 """
 
 from ..backend import ti
+from ..timestep import planned_time_step
 from ..fixed_point import FORCE_UNIT_N, add_energy, to_fixed
 from ..geometry.mesh import BoundaryKind
 from ..geometry.projectile import AnalyticShape
@@ -59,7 +60,7 @@ def analytic_contact(model: ti.template(), state: ti.template(), shape: ti.templ
     v_proj = state.projectile_vel[None]
     dt = state.dt_prev[None]
     if dt <= 0.0:
-        dt = state.dt_stable[None] * model.time_step_safety
+        dt = planned_time_step(model, state, False)  # the first step
     reach = radius + half_length + 1e-3  # m; a cheap cull before the distance function
     for i_n in range(model.node_count):
         fc = ti.Vector([0.0, 0.0, 0.0], ti.f64)

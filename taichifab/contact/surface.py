@@ -63,6 +63,7 @@ import math
 import numpy as np
 
 from ..backend import ti
+from ..timestep import planned_time_step
 from ..fixed_point import add_contact_force, add_friction_force
 from ..geometry.mesh import BoundaryKind
 from .identity import ContactIdentity, touch_rule
@@ -164,7 +165,8 @@ class SurfaceContact:
     cell_reach (gx * gy,) the step's largest segment travel per cell and over its 3 x 3
     neighbours, m; travel (scalar) largest node motion since its own build, m; overflow (scalar)
     1 when a candidate list was full; gathered (scalar, i64) node lists built so far;
-    max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset.
+    max_overlap_ratio (scalar) largest delta / (h_node + h_segment) seen since reset;
+    max_overlap_ratio_projectile the same over the pairs that involve the projectile.
     per_node_validity: the rule of the module docstring (False: every list, once any node moved
     half the margin).
     rebuild (scalar) 1 when the next step builds (a list is stale), set by track_travel (the one
@@ -282,6 +284,7 @@ class SurfaceContact:
         self.travel = ti.field(backend.real, shape=())
         self.overflow = ti.field(ti.i32, shape=())
         self.max_overlap_ratio = ti.field(ti.f64, shape=())
+        self.max_overlap_ratio_projectile = ti.field(ti.f64, shape=())
         # whether the broad phase is rebuilt this step: decided on the device (track_travel sets
         # rebuild, the build kernels run every step and do nothing unless it is set) on a GPU,
         # where a host read every step would stall the queue; on the host on a CPU, where the
@@ -697,6 +700,8 @@ def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(
     h_n = model.node_half_thickness[i_n]
     if h_n + h_s > 0.0:
         ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
+        if on_projectile:
+            ti.atomic_max(sc.max_overlap_ratio_projectile[None], ti.f64(depth / (h_n + h_s)))
     state.contact_nodes[None] += 1
     if on_projectile:
         state.projectile_contacts[None] += 1
@@ -708,7 +713,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
     """Penalty and friction forces of every node against its deepest candidate segments."""
     dt = state.dt_prev[None]
     if dt <= 0.0:
-        dt = state.dt_stable[None] * model.time_step_safety
+        dt = planned_time_step(model, state, False)  # the first step
     for i_n in range(model.node_count):
         live = model.node_boundary[i_n] != BoundaryKind.FIXED
         if ti.static(erosion):

@@ -54,7 +54,10 @@ class Summary:
     candidate lists it gathered over the run per node (0 and 0.0 without self-contact): what the
     contact's per-node rebuild rule saved, next to steps. max_overlap_ratio: the single-surface
     contact's largest penetration over the contact thickness, depth / (h_node + h_segment), over
-    the run (0 without self-contact); hourglass_fraction: the hourglass energy over the internal
+    the run (0 without self-contact), max_overlap_ratio_projectile the same over the pairs with the
+    projectile (a meshed one's; an analytic projectile's contact is not measured); contact_bound_steps: the steps whose length the contact's
+    penetration bound set, below the element step (timestep.py; ``contact.penetration_limit``);
+    hourglass_fraction: the hourglass energy over the internal
     energy (fabric and projectile) at the sample where the internal energy peaked, - (how much of
     the deformation the hourglass springs, not the elements, carried); projectile_hourglass_fraction
     the same for the projectile alone (its hexahedra; 0 for a rigid one).
@@ -86,6 +89,8 @@ class Summary:
     contact_builds: int = 0
     contact_lists_per_node: float = 0.0
     max_overlap_ratio: float = 0.0
+    max_overlap_ratio_projectile: float = 0.0
+    contact_bound_steps: int = 0
     hourglass_fraction: float = 0.0
     projectile_hourglass_fraction: float = 0.0
 
@@ -194,6 +199,7 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         decision_time_s=float(tracker.decision_time),
         wall_time_s=float(wall_time_s),
         steps=int(state.step[None]),
+        contact_bound_steps=int(state.contact_bound_steps[None]),
         arch=arch,
         precision=setup.solver.precision,
         energy_balance_error=float(np.max(np.abs(history["energy/balance_error"]))),
@@ -216,6 +222,8 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         contact_builds=surface.builds if surface is not None else 0,
         contact_lists_per_node=surface.lists_built / max(m.node_count, 1) if surface is not None else 0.0,
         max_overlap_ratio=float(surface.max_overlap_ratio[None]) if surface is not None else 0.0,
+        max_overlap_ratio_projectile=(float(surface.max_overlap_ratio_projectile[None])
+                                      if surface is not None else 0.0),
         hourglass_fraction=hourglass_fraction(history),
         projectile_hourglass_fraction=_peak_ratio(history["energy/projectile/hourglass_J"],
                                                   history["energy/projectile/internal_J"]),

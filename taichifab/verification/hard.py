@@ -6,7 +6,8 @@ and the coarsest yarn mesh, a deforming steel cylinder), run to its end by the c
 user would (``python -m taichifab run ... --json``, one process per case), and held to:
 
 - it finished: exit status 0, or, where a physical limit is reached, exit status 3 with a
-  message naming the knob (never a traceback, never a silent NaN);
+  message naming the knob (never a traceback, never a silent NaN); a scene that cannot be run
+  (plies starting inside each other) is refused before it runs, exit status 2 naming the key;
 - the energy balance closes within 2 % of the initial energy (eroded, frictional, contact and
   hourglass energy accounted);
 - the hourglass energy is at most 10 % of the internal energy (at the internal energy's peak),
@@ -42,7 +43,8 @@ class HardCase:
     """One hard case: ``scene`` (a file under configs/, or None for the embedded default scene),
     the overrides of both sizes (``common``), of the small size (``small``; a scene with a quick
     fidelity gets ``fidelity=quick`` too) and of the full size (``full``). cost: 'cheap' for
-    the cases the default test suite runs."""
+    the cases the default test suite runs. refused_key: a scene that must be refused before it
+    runs, with the documented config error (exit status 2) naming that key."""
 
     name: str
     description: str
@@ -51,6 +53,7 @@ class HardCase:
     small: tuple[str, ...] = ()
     full: tuple[str, ...] = ()
     cost: str = "slow"
+    refused_key: str | None = None  # the case passes when the scene is refused (exit 2) naming this key
 
     def overrides(self, size: str) -> list[str]:
         base = []
@@ -113,6 +116,9 @@ CASES: tuple[HardCase, ...] = (
     HardCase("coarsest_yarn_mesh", "a yarn patch at the coarsest mesh allowed (2 across, 2 per pitch)", None,
              PATCH + ("target.meso.elements_across=2", "target.meso.elements_per_span=2",
                       "projectile.velocity_m_s=200", "solver.end_time_us=10"), (), ()),
+    HardCase("plies_interpenetrated", "2 plies, the second starting 10 % of its thickness inside the first", RABB,
+             ("target.ply_gap_mm=-0.023", "projectile.velocity_m_s=400"), ("solver.end_time_us=5",),
+             refused_key="target.ply_gap_mm", cost="cheap"),
     HardCase("elastic_rcc_30_900", "2 plies, elastic .30 RCC at 900 m/s (the steel deforms)", RABB,
              ("projectile.shape=rcc", "projectile.caliber=.30", "projectile.mass_g=2.85", "projectile.rigid=false",
               "projectile.representation=mesh", "projectile.velocity_m_s=900"), ("solver.end_time_us=10",)),
@@ -143,6 +149,12 @@ class HardResult:
 def judge(case: HardCase, status: int, summary: dict | None, message: str) -> HardResult:
     """Hold a finished case to the suite's thresholds."""
     result = HardResult(case.name, case.description, status, message=message)
+    if case.refused_key is not None:
+        result.figures["refused"] = message
+        if status != 2 or case.refused_key not in message:
+            result.failures.append(f"expected the config error naming {case.refused_key} (exit 2), got exit "
+                                   f"{status}: {message or 'no message'}")
+        return result
     if status == 3:
         names_knob = any(f"{section}." in message for section in ("solver", "contact", "target", "projectile"))
         result.figures["stopped"] = message
@@ -159,6 +171,8 @@ def judge(case: HardCase, status: int, summary: dict | None, message: str) -> Ha
     f["hourglass_fraction"] = float(summary.get("hourglass_fraction", 0.0))
     f["projectile_hourglass_fraction"] = float(summary.get("projectile_hourglass_fraction", 0.0))
     f["max_overlap_ratio"] = float(summary.get("max_overlap_ratio", 0.0))
+    f["max_overlap_ratio_projectile"] = float(summary.get("max_overlap_ratio_projectile", 0.0))
+    f["contact_bound_steps"] = int(summary.get("contact_bound_steps", 0))
     f["eroded_elements"] = int(sum(summary.get("eroded_per_ply") or []))
     f["steps"] = int(summary["steps"])
     f["element_count"] = int(summary["element_count"])
@@ -194,6 +208,8 @@ def run_case(case: HardCase, size: str = "small", arch: str = "cpu", threads: in
     summary = summary_of(proc.stdout) if proc.returncode == 0 else None
     said = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
     message = next((ln for ln in reversed(said) if ln.startswith("taichifab:")), said[-1] if said else "")
+    if proc.returncode == 2 and message in said:  # a config error: the keys follow its first line
+        message = " ".join(ln.strip() for ln in said[said.index(message):])
     if "Traceback" in proc.stderr:
         message = "a traceback: " + (said[-1] if said else "")
     result = judge(case, proc.returncode, summary, message)
