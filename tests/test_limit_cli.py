@@ -69,14 +69,14 @@ def test_residual_points_option():
 @pytest.mark.ci
 def test_limit_end_to_end_on_a_tiny_scene(tmp_path, capsys):
     """The default scene shrunk to a 12 mm aperture, tol 20 m/s, two residual points: 5 runs of a
-    few seconds each (34 s on a 2-core machine, 55-80 s when it is loaded); then the same command
-    again reads every run from the store."""
+    few seconds each (34 s on a 2-core machine, 55-80 s when it is loaded, 250 s with three other
+    jobs on it); then the same command again reads every run from the store (no run's summary is
+    rewritten)."""
     tol = 20.0
     args = ["limit"] + TINY_LIMIT + ["--tol-m-s", str(tol), "--residual-points", "2", "--out", str(tmp_path)]
     start = time.perf_counter()
     assert main(args) == 0
-    first = time.perf_counter() - start
-    assert first < 180
+    first = time.perf_counter() - start  # reported below, not asserted: a timed test fails on a loaded machine
     out = capsys.readouterr().out
     assert "V0" in out and "Recht-Ipson" in out
     data = json.loads((tmp_path / "limit.json").read_text())
@@ -97,9 +97,9 @@ def test_limit_end_to_end_on_a_tiny_scene(tmp_path, capsys):
     assert all((tmp_path / "runs").joinpath(p.split("/runs/")[1]).exists() for p in at["images"])
     assert data["recht_ipson"]["v_bl_m_s"] >= v0
     # again: every run comes from the store, and the answer is the same
-    start = time.perf_counter()
+    stored = {p: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*/summary.json")}
     assert main(args) == 0
-    assert time.perf_counter() - start < first / 2
+    assert {p: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*/summary.json")} == stored  # none rerun
     again = json.loads((tmp_path / "limit.json").read_text())
     assert (again["v0_m_s"], again["v100_m_s"], again["runs"]) == (v0, v100, data["runs"])
     print(f"limit end to end: {first:.0f} s, {data['runs']} runs")
