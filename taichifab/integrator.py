@@ -34,18 +34,12 @@ from .state import State
 from .timestep import HUGE_TIME_STEP, gather_projectile_node_speed, planned_time_step, set_contact_step
 
 
-@ti.func
-def next_time_step(model: ti.template(), state: ti.template(), fixed: ti.template()):
-    """dt^{n+1/2}, s (timestep.planned_time_step)."""
-    return planned_time_step(model, state, fixed)
-
-
 @ti.kernel
 def update_nodes(model: ti.template(), state: ti.template(), fixed: ti.template(),
                  contact: ti.template(), prescribed: ti.template(), erosion: ti.template(),
                  scatter: ti.template(), positions: ti.template(), want_energy: ti.i32):
     """Central-difference update of every live node; kinetic energy, contact and frictional work."""
-    dt_new = next_time_step(model, state, fixed)
+    dt_new = planned_time_step(model, state, fixed)
     dt_old = state.dt_prev[None]
     dt_avg = 0.5 * (dt_old + dt_new)
     for i_n in range(model.moving_node_count):
@@ -105,7 +99,7 @@ def advance_clock(model: ti.template(), state: ti.template(), fixed: ti.template
     """Move the rigid projectile (if any), advance time and reset the per-step reductions."""
     gather_projectile_node_speed(model, state)
     for _ in range(1):
-        dt_new = next_time_step(model, state, fixed)
+        dt_new = planned_time_step(model, state, fixed)
         dt_old = state.dt_prev[None]
         if ti.static(projectile):
             force = state.projectile_force[None]

@@ -7,7 +7,8 @@ result.h5 layout (SI units, names carry units):
   attrs: impact_velocity_m_s, residual_velocity_m_s, perforated, outcome, decision_time_s,
          config_yaml, config_hash, taichifab_version, arch, precision, wall_time_s, steps,
          energy_balance_error, element_count, node_count, notes, max_overlap_ratio (the contact's
-         largest depth / contact thickness; max_overlap_ratio_projectile: of the projectile's pairs), hourglass_fraction (hourglass / internal energy at the
+         largest depth / contact thickness), max_overlap_ratio_projectile (the same, of the
+         projectile's pairs), hourglass_fraction (hourglass / internal energy at the
          internal energy's peak), projectile_hourglass_fraction (the projectile's own),
          contact_bound_steps (steps the contact's penetration bound shortened: timestep.py)
   /history/time_s (n,)

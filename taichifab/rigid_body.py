@@ -88,7 +88,7 @@ def rotation_from_vector(theta):
 
 @ti.func
 def _next_step(model: ti.template(), state: ti.template(), fixed: ti.template()):
-    """dt^{n+1/2}, s (f64), as the integrator's next_time_step takes it."""
+    """dt^{n+1/2}, s, in f64 (timestep.planned_time_step, as the integrator takes it)."""
     return ti.f64(planned_time_step(model, state, fixed))
 
 

@@ -37,8 +37,9 @@ class ContactSettings:
     friction: Coulomb coefficient, -; penalty_scale: k = scale m / dt^2, -; candidates_per_node:
     capacity of each node's candidate list (None: estimated from the mesh); search_margin: m
     (None: from the mesh); penetration_limit: the largest penetration aimed at, a fraction of the
-    contact thickness, that bounds the time step (None: no bound). Who may touch whom is the contact identity
-    (contact.identity), made in build.finalize once the projectile's faces are numbered.
+    contact thickness, that bounds the time step (None: no bound). Who may touch whom is the
+    contact identity (contact.identity), made in build.finalize once the projectile's faces are
+    numbered.
     """
 
     friction: float

@@ -9,10 +9,10 @@ opposite of every nodal force.
 """
 
 from ..backend import ti
-from ..timestep import planned_time_step
 from ..fixed_point import FORCE_UNIT_N, add_energy, to_fixed
 from ..geometry.mesh import BoundaryKind
 from ..geometry.projectile import AnalyticShape
+from ..timestep import planned_time_step
 
 
 @ti.func

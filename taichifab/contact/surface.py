@@ -63,9 +63,9 @@ import math
 import numpy as np
 
 from ..backend import ti
-from ..timestep import planned_time_step
 from ..fixed_point import add_contact_force, add_friction_force
 from ..geometry.mesh import BoundaryKind
+from ..timestep import planned_time_step
 from .identity import ContactIdentity, touch_rule
 
 HASH_PRIMES = (73856093, 19349663, 83492791, 48397133)

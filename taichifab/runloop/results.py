@@ -55,9 +55,10 @@ class Summary:
     contact's per-node rebuild rule saved, next to steps. max_overlap_ratio: the single-surface
     contact's largest penetration over the contact thickness, depth / (h_node + h_segment), over
     the run (0 without self-contact), max_overlap_ratio_projectile the same over the pairs with the
-    projectile (a meshed one's; an analytic projectile's contact is not measured); contact_bound_steps: the steps whose length the contact's
-    penetration bound set, below the element step (timestep.py; ``contact.penetration_limit``);
-    hourglass_fraction: the hourglass energy over the internal
+    projectile (a meshed one's; an analytic projectile's contact is not measured);
+    contact_bound_steps: the steps whose length the contact's penetration bound set, below the
+    element step (timestep.py; ``contact.penetration_limit``); hourglass_fraction: the hourglass
+    energy over the internal
     energy (fabric and projectile) at the sample where the internal energy peaked, - (how much of
     the deformation the hourglass springs, not the elements, carried); projectile_hourglass_fraction
     the same for the projectile alone (its hexahedra; 0 for a rigid one).
