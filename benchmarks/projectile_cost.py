@@ -1,4 +1,5 @@
-"""What the projectile representation costs and changes: analytic vs meshed rigid vs elastic.
+"""What the projectile representation costs and changes: analytic vs meshed rigid vs elastic
+(fully integrated, the default, and one-point hexahedra).
 
 Runs the same scene with each representation and records the residual velocity, the outcome,
 the wall time and the step count (the elastic solid's own stable step can set the time step).
@@ -6,6 +7,7 @@ Writes benchmarks/results/projectile_cost_<machine>.json and prints a table.
 
     python benchmarks/projectile_cost.py            # the three comparisons below (about 10 min here)
     python benchmarks/projectile_cost.py --quick    # the macro sphere comparison only
+    python benchmarks/projectile_cost.py --scene meso_fsp22_300   # one comparison (its own JSON)
 """
 
 import argparse
@@ -23,23 +25,26 @@ STUDY = ["projectile.mass_g=1.1", "projectile.diameter_mm=null"]
 COMPARISONS = {
     "macro_sphere_250": (["projectile.velocity_m_s=250"], ["analytic", "mesh_rigid", "mesh_elastic"]),
     "meso_rcc22_300": (MESO + STUDY + ["projectile.shape=rcc", "projectile.caliber=.22", "projectile.velocity_m_s=300"],
-                       ["analytic", "mesh_rigid", "mesh_elastic"]),
+                       ["analytic", "mesh_rigid", "mesh_elastic", "mesh_elastic_one_point"]),
     "meso_fsp22_300": (MESO + STUDY + ["projectile.shape=fsp", "projectile.caliber=.22", "projectile.velocity_m_s=300"],
-                       ["mesh_rigid", "mesh_elastic"]),
+                       ["mesh_rigid", "mesh_elastic", "mesh_elastic_one_point"]),
 }
 
 
 def representation(kind: str) -> list[str]:
     return {"analytic": ["projectile.representation=analytic", "projectile.rigid=true"],
             "mesh_rigid": ["projectile.representation=mesh", "projectile.rigid=true"],
-            "mesh_elastic": ["projectile.representation=mesh", "projectile.rigid=false"]}[kind]
+            "mesh_elastic": ["projectile.representation=mesh", "projectile.rigid=false"],
+            "mesh_elastic_one_point": ["projectile.representation=mesh", "projectile.rigid=false",
+                                       "projectile.formulation=one_point"]}[kind]
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--scene", choices=list(COMPARISONS), help="run this comparison only")
     args = ap.parse_args()
-    names = ["macro_sphere_250"] if args.quick else list(COMPARISONS)
+    names = [args.scene] if args.scene else ["macro_sphere_250"] if args.quick else list(COMPARISONS)
     rows = []
     for name in names:
         overrides, kinds = COMPARISONS[name]
@@ -59,7 +64,8 @@ def main():
             print(f"{name:18s} {kind:13s} residual {s['residual_velocity_m_s']:7.1f} m/s  {s['outcome']:18s} "
                   f"{s['wall_time_s']:6.1f} s  {s['steps']:6d} steps  {1e3 * s['wall_time_s'] / s['steps']:6.2f} ms/step",
                   flush=True)
-    out = Path(__file__).parent / "results" / f"projectile_cost_{platform.machine()}{'_quick' if args.quick else ''}.json"
+    suffix = f"_{args.scene}" if args.scene else "_quick" if args.quick else ""
+    out = Path(__file__).parent / "results" / f"projectile_cost_{platform.machine()}{suffix}.json"
     out.write_text(json.dumps({"machine": platform.processor() or platform.machine(), "rows": rows}, indent=2))
     print(f"wrote {out}")
 

@@ -174,8 +174,13 @@ class Model:
     def _hex_block(self, hourglass_coefficient: float):
         from .elements.hexahedron import Hexahedra
 
-        self.hexes = Hexahedra(self.solid.mesh.hexes + self.fabric_node_count, self.hex_reference, self.solid,
-                               hourglass_coefficient)
+        from .elements.hex_reference import hex_gauss_points
+
+        s = self.solid
+        full = s.formulation == "full"
+        self.hexes = Hexahedra(s.mesh.hexes + self.fabric_node_count, self.hex_reference, s, hourglass_coefficient,
+                               formulation=s.formulation,
+                               gauss=hex_gauss_points(s.mesh.nodes, s.mesh.hexes) if full else None)
         return self.hexes
 
     def _rigid_block(self):

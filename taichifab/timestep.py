@@ -58,14 +58,14 @@ def planned_time_step(model: ti.template(), state: ti.template(), fixed: ti.temp
 def set_contact_step(model: ti.template(), state: ti.template()):
     """state.dt_contact for the next step from the projectile's speed now, the fastest of its
     centre's and its nodes' (state.projectile_node_speed: a meshed projectile's nodes move faster
-    than its centre when it spins or its one-point hexahedra ring); call once a step, after every
+    than its centre when it spins or its elastic hexahedra ring); call once a step, after every
     kernel that reads the step."""
     if ti.static(model.contact_step_length > 0.0):
         speed = ti.max(state.projectile_vel[None].norm(), ti.f64(state.projectile_node_speed[None]))
         bound = ti.f64(HUGE_TIME_STEP)
         if speed > 0.0:
             bound = ti.min(model.contact_step_length / speed, bound)
-        state.dt_contact[None] = bound
+        state.dt_contact[None] = ti.cast(bound, state.dt_contact.dtype)  # f64 arithmetic, stored at the step's precision
         state.projectile_node_speed[None] = 0.0
 
 

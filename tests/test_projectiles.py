@@ -5,7 +5,8 @@ import pytest
 
 from taichifab import simulator
 from taichifab.config import load_config
-from taichifab.elements.hex_reference import hex_reference, lame, svk_forces
+from taichifab.elements.hex_reference import (hex_gauss_points, hex_reference, hourglass_stiffness, lame,
+                                              lumped_hex_mass, svk_forces, svk_forces_full)
 from taichifab.errors import ConfigError
 from taichifab.geometry.projectile import pose_rotation, uses_mesh
 from taichifab.verification.harness import solid_model
@@ -41,12 +42,23 @@ def test_svk_reference_forces_are_the_energy_gradient():
         assert f[a, i] == pytest.approx(-grad, rel=1e-5)
 
 
-def test_hex_kernel_matches_the_reference_under_large_rotation():
+def _assert_kernel_gave(model, state, conn, local, energy):
+    """The kernel's nodal forces are the reference's element forces ``local`` (8, 3) on the nodes
+    ``conn``, and its strain energy the reference's ``energy`` (J)."""
+    expected = np.zeros((model.node_count, 3))
+    expected[conn] = local
+    got = state.node_force_int.to_numpy()
+    assert np.abs(got - expected).max() < 1e-9 * np.abs(expected).max()
+    assert float(state.part_internal[model.projectile_part]) == pytest.approx(energy, rel=1e-9)
+
+
+@pytest.mark.parametrize("formulation", ["full", "one_point"])
+def test_hex_kernel_matches_the_reference_under_large_rotation(formulation):
     from taichifab import backend
-    from taichifab.elements.hexahedron import hex_forces
+    from taichifab.elements.hexahedron import hex_forces, hex_forces_full
 
     mesh = _random_hex()
-    model, state, _ = solid_model(solid_projectile(mesh, STEEL_RHO, rigid=False))
+    model, state, _ = solid_model(solid_projectile(mesh, STEEL_RHO, rigid=False, formulation=formulation))
     lam, mu = lame(210e9, 0.3)
     c, s = np.cos(0.7), np.sin(0.7)
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -54,31 +66,124 @@ def test_hex_kernel_matches_the_reference_under_large_rotation():
     x = mesh.nodes @ (R @ stretch).T + 1e-3
     u = x - mesh.nodes
     backend.load(state.node_disp, u)
-    hex_forces(model, state, model.hexes, 1)
-    ref = hex_reference(mesh.nodes, mesh.hexes)
+    (hex_forces_full if formulation == "full" else hex_forces)(model, state, model.hexes, 1)
     conn = mesh.hexes[0]
-    local, w = svk_forces(u[conn], ref.B[0], ref.volume[0], lam, mu)
-    expected = np.zeros_like(u)
-    expected[conn] = local
-    got = state.node_force_int.to_numpy()
+    if formulation == "full":
+        gauss = hex_gauss_points(mesh.nodes, mesh.hexes)
+        local, w = svk_forces_full(u[conn], gauss.B[0], gauss.weight[0], lam, mu)
+    else:
+        ref = hex_reference(mesh.nodes, mesh.hexes)
+        local, w = svk_forces(u[conn], ref.B[0], ref.volume[0], lam, mu)
     # a rotated homogeneous stretch: no hourglass force, the forces are St Venant-Kirchhoff's
-    assert np.abs(got - expected).max() < 1e-9 * np.abs(expected).max()
-    assert float(state.part_internal[model.projectile_part]) == pytest.approx(w, rel=1e-9)
+    _assert_kernel_gave(model, state, conn, local, w)
     assert float(state.part_hourglass[model.projectile_part]) < 1e-12 * w
 
 
-def test_patch_test_and_bar_speed():
-    r = hex_patch_residual()
+def test_full_hex_kernel_is_the_eight_point_energy_gradient_of_any_displacement():
+    """Under a displacement with every hourglass mode in it, the fully integrated kernel gives the
+    eight-point reference's forces and energy (which are that energy's gradient), and no
+    hourglass energy; the one-point element's energy differs by the modes it does not see."""
+    from taichifab import backend
+    from taichifab.elements.hexahedron import hex_forces_full
+
+    mesh = _random_hex(seed=4)
+    model, state, _ = solid_model(solid_projectile(mesh, STEEL_RHO, rigid=False))
+    lam, mu = lame(210e9, 0.3)
+    rng = np.random.default_rng(5)
+    u = 3e-6 * rng.normal(size=(8, 3))
+    backend.load(state.node_disp, u)
+    state.part_internal.fill(0.0)
+    state.part_hourglass.fill(0.0)
+    hex_forces_full(model, state, model.hexes, 1)
+    gauss = hex_gauss_points(mesh.nodes, mesh.hexes)
+    conn = mesh.hexes[0]
+    local, w = svk_forces_full(u[conn], gauss.B[0], gauss.weight[0], lam, mu)
+    _assert_kernel_gave(model, state, conn, local, w)
+    assert float(state.part_hourglass[model.projectile_part]) == 0.0
+    h = 1e-13
+    for a, i in [(1, 0), (5, 2), (7, 1)]:
+        up, um = u[conn].copy(), u[conn].copy()
+        up[a, i] += h
+        um[a, i] -= h
+        grad = (svk_forces_full(up, gauss.B[0], gauss.weight[0], lam, mu)[1]
+                - svk_forces_full(um, gauss.B[0], gauss.weight[0], lam, mu)[1]) / (2 * h)
+        assert local[a, i] == pytest.approx(-grad, rel=1e-4)
+    ref = hex_reference(mesh.nodes, mesh.hexes)
+    assert svk_forces(u[conn], ref.B[0], ref.volume[0], lam, mu)[1] < 0.9 * w  # one point misses the modes' energy
+
+
+def test_gauss_points_reproduce_linear_fields_and_the_volume_of_the_shipped_meshes():
+    from taichifab.geometry import projectile_mesh as pm
+
+    d = 5.46e-3
+    for mesh in (pm.fsp_mesh(d, 6.35e-3, 35.0, 0.3e-3, 4, 3, 10), pm.conical_mesh(d, 1.5 * d, 45.0, 4, 3, 10)):
+        gauss = hex_gauss_points(mesh.nodes, mesh.hexes)
+        ref = hex_reference(mesh.nodes, mesh.hexes)
+        x = mesh.nodes[mesh.hexes]  # (H, 8, 3)
+        assert np.allclose(gauss.weight.sum(axis=1), ref.volume, rtol=1e-12)
+        assert np.abs(gauss.B.sum(axis=2)).max() < 1e-9 / d
+        assert np.allclose(np.einsum("hgai,haj->hgij", gauss.B, x), np.eye(3), atol=1e-9)
+
+
+def _linear_stiffness(B: np.ndarray, weight: np.ndarray, lam: float, mu: float) -> np.ndarray:
+    """Small-strain stiffness (H, 24, 24), N/m, of hexahedra integrated at points with gradients
+    B (H, P, 8, 3) and weights (H, P): K_ai,bj = sum_p w (lam B_ai B_bj + mu (B_aj B_bi + d_ij B_a.B_b))."""
+    K = (lam * np.einsum("hp,hpai,hpbj->haibj", weight, B, B)
+         + mu * np.einsum("hp,hpaj,hpbi->haibj", weight, B, B)
+         + mu * np.einsum("hp,hpak,hpbk,ij->haibj", weight, B, B, np.eye(3)))
+    return K.reshape(len(B), 24, 24)
+
+
+def test_full_integration_keeps_the_stable_step_of_the_one_point_element():
+    """The critical step 2 / omega_max of the whole .22 FSP and conical-nose meshes (assembled
+    small-strain stiffness, lumped masses) is above the step's L / c for both formulations, with
+    a margin, so any safety factor below 1 is stable (full integration lowers it by about 5 %:
+    FSP 63.1 -> 60.2 ns against L / c = 49.3 ns)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import eigsh
+
+    from taichifab.geometry import projectile_mesh as pm
+
+    lam, mu = lame(207e9, 0.29)
+    rho = 7830.0
+    c = np.sqrt((lam + 2.0 * mu) / rho)
+    d = 5.46e-3
+    for mesh in (pm.fsp_mesh(d, 6.35e-3, 35.0, 0.3e-3, 4, 3, 10), pm.conical_mesh(d, 1.5 * d, 45.0, 4, 3, 10)):
+        ref = hex_reference(mesh.nodes, mesh.hexes)
+        gauss = hex_gauss_points(mesh.nodes, mesh.hexes)
+        k_hg = hourglass_stiffness(0.05, lam + 2.0 * mu, ref)
+        one = _linear_stiffness(ref.B[:, None], ref.volume[:, None], lam, mu)
+        one += np.einsum("h,hka,hkb,ij->haibj", k_hg, ref.gamma, ref.gamma, np.eye(3)).reshape(-1, 24, 24)
+        full = _linear_stiffness(gauss.B, gauss.weight, lam, mu)
+        mass = np.repeat(lumped_hex_mass(len(mesh.nodes), mesh.hexes, rho * ref.volume), 3)
+        dofs = (3 * mesh.hexes[:, :, None] + np.arange(3)).reshape(-1, 24)
+        rows = np.broadcast_to(dofs[:, :, None], one.shape).ravel()
+        cols = np.broadcast_to(dofs[:, None, :], one.shape).ravel()
+        scale = 1.0 / np.sqrt(mass)
+        step = {}
+        for name, K_e in (("one_point", one), ("full", full)):
+            K = coo_matrix((K_e.ravel() * scale[rows] * scale[cols], (rows, cols)), shape=(len(mass),) * 2).tocsr()
+            step[name] = 2.0 / np.sqrt(eigsh(K, k=1, which="LA", return_eigenvectors=False)[0])
+        assert step["one_point"] > 1.1 * ref.length.min() / c and step["full"] > 1.1 * ref.length.min() / c
+
+
+@pytest.mark.parametrize("formulation", ["full", "one_point"])
+def test_patch_test(formulation):
+    r = hex_patch_residual(formulation=formulation)
     assert r["force_ratio"] < 1e-9 and r["hourglass_ratio"] < 1e-9
+
+
+def test_bar_speed():
     b = bar_wave_speed()
     assert b["speed"] == pytest.approx(b["expected"], rel=0.02)
 
 
-def test_elastic_free_flight_conserves_momentum_and_energy():
+@pytest.mark.parametrize("formulation", ["full", "one_point"])
+def test_elastic_free_flight_conserves_momentum_and_energy(formulation):
     from taichifab.geometry.projectile_mesh import rcc_mesh
 
     mesh = rcc_mesh(5.58e-3, 5.58e-3, 0.2e-3)
-    solid = solid_projectile(mesh, 8000.0, rigid=False)
+    solid = solid_projectile(mesh, 8000.0, rigid=False, formulation=formulation)
     model, state, integ = solid_model(solid)
     rng = np.random.default_rng(3)
     v = np.tile([10.0, -5.0, 300.0], (model.node_count, 1)) + rng.normal(0.0, 2.0, (model.node_count, 3))
@@ -187,6 +292,7 @@ def test_aim_and_obliquity_place_the_projectile():
     assert obl.features.projectile_kind == "mesh_rigid"
 
 
+@pytest.mark.slow  # 32 s: the full slow tier (README, "Tests")
 def test_meshed_rigid_sphere_agrees_with_the_analytic_sphere():
     # 60 us: at the default penalty 0.5 the meshed sphere's outcome is decided at 43 us (the
     # analytic one's at 30 us), when the last torn fabric leaves its faces
@@ -196,25 +302,31 @@ def test_meshed_rigid_sphere_agrees_with_the_analytic_sphere():
     a, m = runs["analytic"].summary, runs["mesh"].summary
     assert a["perforated"] and m["perforated"]
     assert m["residual_velocity_m_s"] == pytest.approx(a["residual_velocity_m_s"], rel=0.03)
-    assert runs["mesh"].launch_counts["rigid_body_step"] > 0 and "hex_forces" not in runs["mesh"].launch_counts
+    assert runs["mesh"].launch_counts["rigid_body_step"] > 0 and not any(k.startswith("hex_forces") for k in runs["mesh"].launch_counts)
     assert "surface_contact_forces" not in runs["analytic"].launch_counts  # one macro ply: no surface contact
     assert m["energy_balance_error"] < 0.02
 
 
-def test_elastic_projectile_stopped_by_a_membrane_ply():
+@pytest.mark.parametrize("formulation", ["full", "one_point"])
+def test_elastic_projectile_stopped_by_a_membrane_ply(formulation):
     # 25 m/s, well below this tiny ply's limit (30 m/s rebounds intact, 40 m/s perforates; at 40 m/s
     # the test once sat on the knife edge, a rest at -0.04 m/s after 93 eroded elements)
     r = simulator.run(tiny_scene("projectile.shape=rcc", "projectile.caliber=.22", "projectile.rigid=false",
-                                 "projectile.velocity_m_s=25", "solver.end_time_us=150", *STUDY), progress=False)
+                                 "projectile.velocity_m_s=25", "solver.end_time_us=150",
+                                 f"projectile.formulation={formulation}", *STUDY), progress=False)
     s = r.summary
     assert not s["perforated"] and s["residual_velocity_m_s"] < -0.5 * 25
     assert sum(s["eroded_per_ply"]) == 0
     assert s["energy_balance_error"] < 0.02
     assert r.history["energy/projectile/internal_J"].max() > 0.0  # the steel deforms, a little
-    assert "rigid_body_step" not in r.launch_counts and r.launch_counts["hex_forces"] > 0
+    kernel = {"full": "hex_forces_full", "one_point": "hex_forces"}[formulation]
+    assert "rigid_body_step" not in r.launch_counts and r.launch_counts[kernel] > 0
+    if formulation == "full":
+        assert r.history["energy/projectile/hourglass_J"].max() == 0.0
     assert r.final["projectile/node_displacement_m"].shape == r.final["projectile/node_reference_m"].shape
 
 
+@pytest.mark.slow  # 43 s; the hard case cone_on_node runs the same impact (taichifab verify --hard)
 def test_conical_tip_on_a_yarn_crossing_node_does_not_blow_up():
     # aimed at the origin: the tip meets the crossover node of the two centre yarns head on
     r = simulator.run(meso_scene("target.size_mm=12", "projectile.shape=conical", "projectile.caliber=.22",

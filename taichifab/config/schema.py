@@ -210,6 +210,11 @@ class Projectile(Strict):
                     "one, else mesh")
     mesh_refinement: int = Field(
         default=1, ge=1, le=4, description="multiplies the projectile mesh's element counts (1 = a few hundred)")
+    formulation: Literal["full", "one_point"] = Field(
+        default="full",
+        description="hexahedra of an elastic projectile: full (2 x 2 x 2 Gauss, no hourglass mode) or one_point "
+                    "(one Gauss point with stiffness hourglass control, solver.hourglass_coefficient; cheaper, "
+                    "but its hourglass modes take a large share of a pointed or oblique projectile's energy)")
     yaw_deg: float = Field(default=0.0, ge=-90, le=90,
                            description="rotation of the projectile axis about y (in the x-z plane), degrees")
     pitch_deg: float = Field(default=0.0, ge=-90, le=90,

@@ -47,13 +47,14 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
         add(_set(tgt.clamp, "target.clamp", {"diameter_mm"}), f"a '{tgt.clamp.kind}' clamp has no diameter")
     meshed = uses_mesh(p)
     if not meshed:
-        add(_set(p, "projectile", {"material", "mesh_refinement"}),
+        add(_set(p, "projectile", {"material", "mesh_refinement", "formulation"}),
             "an analytic rigid projectile has no mesh and no material")
         if p.shape == "sphere":
             add(_set(p, "projectile", {"roll_deg"}), "a sphere has no roll")
     elif p.rigid:
         add(_set(p.material, "projectile.material", {"E_GPa", "nu"}),
             "a rigid projectile does not deform (only its density is read)")
+        add(_set(p, "projectile", {"formulation"}), "a rigid projectile has no elements to integrate")
     if p.shape == "sphere":
         add(_set(p, "projectile", {"length_mm", "edge_fillet_mm"}), "a sphere has no length and no edge")
     elif p.shape != "rcc":

@@ -47,23 +47,44 @@ def _shape_gradients(point: np.ndarray) -> np.ndarray:
 def hex_reference(nodes: np.ndarray, hexes: np.ndarray) -> HexReference:
     """Reference data of hexahedra ``hexes`` (H, 8) over ``nodes`` (N, 3), m."""
     x = nodes[hexes]  # (H, 8, 3)
-    integral = np.zeros_like(x)  # int dN_a/dX dV, by 2 x 2 x 2 Gauss (exact for the trilinear map)
-    volume = np.zeros(len(hexes))
-    for gp in HEX_CORNERS * GAUSS:
-        dn = _shape_gradients(gp)
-        jac = np.einsum("hai,aj->hij", x, dn)  # dX_i / dxi_j
-        det = np.linalg.det(jac)
-        if np.any(det <= 0.0):
-            raise ValueError("hexahedron with a non-positive Jacobian (inverted or wrongly ordered nodes)")
-        inv = np.linalg.inv(jac)
-        integral += det[:, None, None] * np.einsum("aj,hji->hai", dn, inv)
-        volume += det
+    gauss = hex_gauss_points(nodes, hexes)  # int dN_a/dX dV by 2 x 2 x 2 Gauss (exact for the trilinear map)
+    volume = gauss.weight.sum(axis=1)
+    integral = np.einsum("hg,hgai->hai", gauss.weight, gauss.B)
     B = integral / volume[:, None, None]
     h_dot_x = np.einsum("ka,hai->hki", HOURGLASS_BASE, x)  # (H, 4, 3)
     gamma = 0.125 * (HOURGLASS_BASE[None] - np.einsum("hki,hai->hka", h_dot_x, B))
     faces = x[:, HEX_FACES]  # (H, 6, 4, 3)
     area = 0.5 * np.linalg.norm(np.cross(faces[:, :, 2] - faces[:, :, 0], faces[:, :, 3] - faces[:, :, 1]), axis=2)
     return HexReference(B=B, gamma=gamma, volume=volume, length=volume / area.max(axis=1))
+
+
+@dataclass
+class HexGaussPoints:
+    """The 2 x 2 x 2 Gauss points of H hexahedra (fully integrated): B (H, 8, 8, 3) the shape-function
+    gradients dN_a/dX at each point (point, node, axis), 1/m; weight (H, 8) the volume each point
+    stands for (det J, the Gauss weights being 1), m^3 (they sum to the element's volume)."""
+
+    B: np.ndarray
+    weight: np.ndarray
+
+
+def hex_gauss_points(nodes: np.ndarray, hexes: np.ndarray) -> HexGaussPoints:
+    """Gauss-point gradients and weights of hexahedra ``hexes`` (H, 8) over ``nodes`` (N, 3), m.
+
+    At each point sum_a B_a = 0 and sum_a B_a X_a^T = I (the trilinear map is reproduced exactly),
+    so a rigid translation is strain free and a linear field has its exact gradient."""
+    x = nodes[hexes]
+    B = np.empty((len(hexes), 8, 8, 3))
+    weight = np.empty((len(hexes), 8))
+    for g, gp in enumerate(HEX_CORNERS * GAUSS):
+        dn = _shape_gradients(gp)
+        jac = np.einsum("hai,aj->hij", x, dn)
+        det = np.linalg.det(jac)
+        if np.any(det <= 0.0):
+            raise ValueError("hexahedron with a non-positive Jacobian (inverted or wrongly ordered nodes)")
+        B[:, g] = np.einsum("aj,hji->hai", dn, np.linalg.inv(jac))
+        weight[:, g] = det
+    return HexGaussPoints(B=B, weight=weight)
 
 
 def lumped_hex_mass(node_count: int, hexes: np.ndarray, element_mass: np.ndarray) -> np.ndarray:
@@ -100,3 +121,15 @@ def svk_forces(u: np.ndarray, B: np.ndarray, volume: float, lam: float, mu: floa
     P = F @ S
     energy = volume * (0.5 * lam * np.trace(E) ** 2 + mu * np.sum(E * E))
     return -volume * (B @ P.T), energy
+
+
+def svk_forces_full(u: np.ndarray, B: np.ndarray, weight: np.ndarray, lam: float, mu: float):
+    """Reference fully integrated St Venant-Kirchhoff forces (8, 3), N, and strain energy, J, of one
+    hexahedron: the one-point formula at each Gauss point (``B`` (8, 8, 3), ``weight`` (8,))."""
+    force = np.zeros((8, 3))
+    energy = 0.0
+    for Bg, wg in zip(B, weight):
+        f, w = svk_forces(u, Bg, wg, lam, mu)
+        force += f
+        energy += w
+    return force, energy

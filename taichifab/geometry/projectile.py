@@ -137,8 +137,9 @@ class SolidProjectile:
     the world frame at t = 0 (the body frame), kg m^2; rigid: one 6-DOF body (else elastic
     hexahedra); E Pa, nu -; rotation (3, 3) the pose; radius: largest distance of a node from the
     line through the centre along the velocity, m; front_extent / rear_extent: largest / smallest
-    node z minus the centre's z, m (rear as a positive distance). Elastic, it is the parameter
-    record of the material law ``elastic_solid`` (materials/elastic_solid.py).
+    node z minus the centre's z, m (rear as a positive distance); formulation: the elastic
+    hexahedra's, 'full' (2 x 2 x 2 Gauss) or 'one_point' (with hourglass control). Elastic, it is
+    the parameter record of the material law ``elastic_solid`` (materials/elastic_solid.py).
     """
 
     law: ClassVar[str] = "elastic_solid"
@@ -156,6 +157,7 @@ class SolidProjectile:
     front_extent: float
     rear_extent: float
     label: str = ""
+    formulation: str = "full"
 
 
 def body_mesh(p: Projectile):
@@ -249,4 +251,4 @@ def place_meshed_projectile(p: Projectile, aim: np.ndarray, clear_z: float) -> S
         mesh=placed, faces=placed.boundary_faces(), density=float(density), mass=float(mass), centre=com,
         inertia=inertia, rigid=p.rigid, E=p.material.E_GPa * 1e9, nu=p.material.nu, rotation=R,
         radius=float(np.max(np.linalg.norm(lateral, axis=1))), front_extent=front,
-        rear_extent=float(-offset[:, 2].min()), label=label)
+        rear_extent=float(-offset[:, 2].min()), label=label, formulation=p.formulation)

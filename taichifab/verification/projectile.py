@@ -40,8 +40,10 @@ def box_mesh(size, counts, origin=(0.0, 0.0, 0.0), jitter: float = 0.0, seed: in
     return HexMesh(nodes, hexes.astype(np.int64))
 
 
-def solid_projectile(mesh, density: float, rigid: bool, E: float = STEEL_E, nu: float = STEEL_NU):
-    """A SolidProjectile of a HexMesh as it stands (no posing)."""
+def solid_projectile(mesh, density: float, rigid: bool, E: float = STEEL_E, nu: float = STEEL_NU,
+                     formulation: str = "full"):
+    """A SolidProjectile of a HexMesh as it stands (no posing); ``formulation`` of its elastic
+    hexahedra: 'full' or 'one_point'."""
     from ..geometry.projectile import SolidProjectile
 
     mass, centre, inertia = mesh.mass_properties(density)
@@ -49,14 +51,16 @@ def solid_projectile(mesh, density: float, rigid: bool, E: float = STEEL_E, nu: 
     return SolidProjectile(mesh=mesh, faces=mesh.boundary_faces(), density=density, mass=mass, centre=centre,
                            inertia=inertia, rigid=rigid, E=E, nu=nu, rotation=np.eye(3),
                            radius=float(np.max(np.hypot(r[:, 0], r[:, 1]))),
-                           front_extent=float(r[:, 2].max()), rear_extent=float(-r[:, 2].min()))
+                           front_extent=float(r[:, 2].max()), rear_extent=float(-r[:, 2].min()),
+                           formulation=formulation)
 
 
 # --------------------------------------------------------------------------- patch test
 
 
-def hex_patch_residual(arch: str = "cpu", precision: str = "f64", strain: float = 1e-3) -> dict:
-    """Constant-strain patch test on distorted hexahedra.
+def hex_patch_residual(arch: str = "cpu", precision: str = "f64", strain: float = 1e-3,
+                       formulation: str = "full") -> dict:
+    """Constant-strain patch test on distorted hexahedra (``formulation`` 'full' or 'one_point').
 
     A 3 x 3 x 3 block with its interior nodes moved by up to 25 % of the spacing gets the linear
     displacement u = A X (A a stretch plus a shear plus a rotation); the exact St Venant-Kirchhoff
@@ -65,16 +69,16 @@ def hex_patch_residual(arch: str = "cpu", precision: str = "f64", strain: float 
     hourglass energy over the strain energy.
     """
     from .. import backend
-    from ..elements.hexahedron import hex_forces
+    from ..elements.hexahedron import hex_forces, hex_forces_full
 
     mesh = box_mesh((1e-3, 1e-3, 1e-3), (3, 3, 3), jitter=0.25)
-    solid = solid_projectile(mesh, STEEL_RHO, rigid=False)
+    solid = solid_projectile(mesh, STEEL_RHO, rigid=False, formulation=formulation)
     model, state, _ = solid_model(solid, arch, precision)
     A = strain * np.array([[1.0, 0.4, -0.2], [0.1, -0.5, 0.3], [0.6, -0.2, 0.8]])
     backend.load(state.node_disp, mesh.nodes @ A.T)
     state.part_internal.fill(0.0)
     state.part_hourglass.fill(0.0)
-    hex_forces(model, state, model.hexes, 1)
+    (hex_forces_full if formulation == "full" else hex_forces)(model, state, model.hexes, 1)
     f = state.node_force_int.to_numpy()
     x = mesh.nodes
     interior = np.all((x > 1e-9) & (x < 1e-3 - 1e-9), axis=1)
@@ -87,10 +91,12 @@ def hex_patch_residual(arch: str = "cpu", precision: str = "f64", strain: float 
 def case_hex_patch_test(arch: str):
     from .case import CaseResult
 
-    r = hex_patch_residual(arch)
-    return CaseResult("hex_patch_test", 0.0, max(r["force_ratio"], r["hourglass_ratio"]), 1e-9, "-",
+    full, one = hex_patch_residual(arch), hex_patch_residual(arch, formulation="one_point")
+    worst = max(full["force_ratio"], one["force_ratio"], one["hourglass_ratio"], full["hourglass_ratio"])
+    return CaseResult("hex_patch_test", 0.0, worst, 1e-9, "-",
                       "3x3x3 distorted hexahedra, linear displacement: interior force / boundary force "
-                      f"{r['force_ratio']:.1e}, hourglass / strain energy {r['hourglass_ratio']:.1e}")
+                      f"{full['force_ratio']:.1e} fully integrated, {one['force_ratio']:.1e} one-point; "
+                      f"one-point hourglass / strain energy {one['hourglass_ratio']:.1e}")
 
 
 # --------------------------------------------------------------------------- bar wave speed
@@ -137,8 +143,8 @@ def case_steel_bar_wave_speed(arch: str):
 
     r = bar_wave_speed(arch)
     return CaseResult("steel_bar_wave_speed", r["expected"], r["speed"], 0.02, "m/s",
-                      "1-D bar speed sqrt(E/rho), free-free steel bar 40 x 1 x 1 mm, 80 x 2 x 2 one-point "
-                      "hexahedra, from the first longitudinal period")
+                      "1-D bar speed sqrt(E/rho), free-free steel bar 40 x 1 x 1 mm, 80 x 2 x 2 fully "
+                      "integrated hexahedra, from the first longitudinal period")
 
 
 # --------------------------------------------------------------------------- Hertz impact
