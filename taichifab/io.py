@@ -18,7 +18,8 @@ result.h5 layout (SI units, names carry units):
                    external_work_J, balance_error} (n,)
   /history/impact_point/ply_k/displacement_m (n,) out-of-plane displacement on the shot line
   /history/back_face/max_node_deflection_m (n,) largest |u_z| of a live free node, /history/contact_nodes (all node-segment contacts since the previous sample),
-  /history/projectile_contacts (those involving the projectile), /history/time_step_s
+  /history/projectile_contacts (those involving the projectile), /history/contact/max_overlap_ratio
+  (the deepest contact pair since the previous sample, depth / contact thickness), /history/time_step_s
   /history/momentum/{ply_k, projectile}_kg_m_s (n, 3)
   /damage/eroded_elements (m,) element ids, /damage/failure_time_s (m,); /damage/ply_k attrs
   eroded_count and, for yarn-level plies, broken_yarns with the dataset broken_yarn_ids

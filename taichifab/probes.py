@@ -90,12 +90,12 @@ def sample_scalars(model: ti.template(), state: ti.template(), impact_node: ti.t
     """Every scalar an output sample reads, gathered into ``out`` (f64) so the host copies it once
     (each scalar read from Python is a kernel launch of its own); then the contact counters the
     sample consumes are reset. The layout is runloop.recorder.SampleLayout's: the eroded element
-    count, a spare slot, the energy accounts, the counters, the time step, the projectile's position, velocity
+    count, the deepest contact overlap ratio since the last sample, the energy accounts, the counters, the time step, the projectile's position, velocity
     and contact force, the shot-line displacement of each ply, and kinetic, internal, hourglass
     energy and momentum of each part (plies, parts: their counts)."""
     for _ in range(1):
         out[0] = ti.f64(state.eroded_count[None])
-        out[1] = 0.0
+        out[1] = state.sample_overlap_ratio[None]
         out[2] = state.contact_work[None]
         out[3] = state.friction_work[None]
         out[4] = state.eroded_energy[None]
@@ -109,6 +109,7 @@ def sample_scalars(model: ti.template(), state: ti.template(), impact_node: ti.t
             out[15 + k] = state.projectile_force_last[None][k]
         state.contact_nodes[None] = 0
         state.projectile_contacts[None] = 0
+        state.sample_overlap_ratio[None] = 0.0
     for k in range(plies):
         out[18 + k] = ti.f64(state.node_disp[impact_node[k]][2])
     base = 18 + plies

@@ -42,8 +42,10 @@ class State:
       external_work (by prescribed nodes).
     Counters: contact_nodes (node-segment contacts summed over the steps since the last output,
       fabric self-contact included; 0 = no contact in that interval); projectile_contacts (the
-      contacts among them that involve the projectile: what the outcome rules read); eroded_count
-      (elements eroded so far: the outcome's clamp connectivity is recomputed when it changes).
+      contacts among them that involve the projectile: what the outcome rules read);
+      sample_overlap_ratio (the deepest single-surface contact pair since the last output, depth
+      over the pair's contact thickness); eroded_count (elements eroded so far: the outcome's
+      clamp connectivity is recomputed when it changes).
     Deterministic mode (solver.deterministic): fixed, the integer twins of the shared sums
       (fixed_point.FixedSums); None otherwise.
     """
@@ -99,6 +101,7 @@ class State:
         self.eroded_count = ti.field(ti.i32, shape=())
         self.external_work = ti.field(ti.f64, shape=())
         self.contact_nodes = ti.field(ti.i32, shape=())
+        self.sample_overlap_ratio = ti.field(ti.f64, shape=())  # deepest contact pair since the last sample, -
         self.projectile_contacts = ti.field(ti.i32, shape=())
         # the deterministic mode's integer twins of the shared sums (fixed_point.py); kernels
         # branch on this flag with ti.static

@@ -700,6 +700,7 @@ def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(
     h_n = model.node_half_thickness[i_n]
     if h_n + h_s > 0.0:
         ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
+        ti.atomic_max(state.sample_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
         if on_projectile:
             ti.atomic_max(sc.max_overlap_ratio_projectile[None], ti.f64(depth / (h_n + h_s)))
     state.contact_nodes[None] += 1

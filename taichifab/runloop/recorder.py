@@ -32,6 +32,9 @@ class History(Mapping):
     contact_nodes: node-segment contacts summed over the steps since the previous sample
         (fabric self-contact included)
     projectile_contacts: those of them that involve the projectile (the outcome reads these)
+    max_overlap_ratio: the deepest single-surface contact pair over the steps since the previous
+        sample, depth over the pair's contact thickness, - (the summary's max_overlap_ratio is the
+        run's; this says when: a steady squeeze or one step's spike)
     time_step_s: the time step, s
     kinetic_J, internal_J, hourglass_J: energy of each part, (parts,), J
     momentum_kg_m_s: momentum of each part, (parts, 3), kg m/s
@@ -55,6 +58,7 @@ class History(Mapping):
     contact_force_N: list = field(default_factory=list)
     contact_nodes: list = field(default_factory=list)
     projectile_contacts: list = field(default_factory=list)
+    max_overlap_ratio: list = field(default_factory=list)
     time_step_s: list = field(default_factory=list)
     kinetic_J: list = field(default_factory=list)
     internal_J: list = field(default_factory=list)
@@ -104,6 +108,7 @@ class History(Mapping):
             "projectile/contact_force_N": self.array("contact_force_N"),
             "contact_nodes": np.array(self.contact_nodes, dtype=np.int32),
             "projectile_contacts": np.array(self.projectile_contacts, dtype=np.int32),
+            "contact/max_overlap_ratio": self.array("max_overlap_ratio"),
             "time_step_s": self.array("time_step_s"),
             "energy/total_J": self.array("total_J"),
             "energy/initial_J": np.full(self.sample_count, self.initial_energy_J),
@@ -147,7 +152,7 @@ class SampleLayout:
 
     def __init__(self, plies: int, parts: int):
         self.plies, self.parts = plies, parts
-        self.eroded_count = 0
+        self.eroded_count, self.overlap = 0, 1
         self.contact_work, self.friction, self.eroded, self.external = 2, 3, 4, 5
         self.contact_nodes, self.projectile_contacts, self.time_step = 6, 7, 8
         self.position, self.velocity, self.force = slice(9, 12), slice(12, 15), slice(15, 18)
@@ -209,7 +214,8 @@ class Recorder:
             position_m=position, velocity_m_s=velocity, contact_force_N=v[lay.force].copy(),
             contact_J=contact_j, friction_J=float(v[lay.friction]), eroded_J=eroded_j,
             external_work_J=external_j, contact_nodes=int(v[lay.contact_nodes]),
-            projectile_contacts=int(v[lay.projectile_contacts]), blocking_nodes=blocking,
+            projectile_contacts=int(v[lay.projectile_contacts]), max_overlap_ratio=float(v[lay.overlap]),
+            blocking_nodes=blocking,
             ahead_per_ply=ahead, max_node_deflection_m=deflection,
             impact_displacement_m=v[lay.impact].copy(), time_step_s=float(v[lay.time_step]), total_J=total,
             balance_error=(total - e0 - external_j) / e0 if e0 > 0 else 0.0)
