@@ -13,7 +13,7 @@ target:
   meso:
     elements_across: 2
     elements_per_span: 3
-    formulation: one_point
+    formulation: one_point  # the cheaper element, for a quick demonstration (the default is full)
 projectile:
   $ref: projectile/sphere_5_56mm
   velocity_m_s: 250

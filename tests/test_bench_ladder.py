@@ -38,7 +38,7 @@ def test_default_ladders_end_on_their_finest_rung():
     assert macro.reference == "0.25 mm" == macro.rungs[-1].name
     yarn = default_ladder(load_config("configs/rabb_2ply.yaml").scene)  # an elastic FSP
     names = [r.name for r in yarn.rungs]
-    assert yarn.reference == "6x7" and "2x3 full" in names and "2x3 rigid mesh" in names
+    assert yarn.reference == "6x7" and "2x3 one-point" in names and "2x3 rigid mesh" in names
     assert "2x3 rigid mesh" not in [r.name for r in default_ladder(load_config("configs/yu_single_ply.yaml").scene).rungs]
     chosen = ladder_from_options(load_config(None).scene, ["a:target.element_size_mm=1", "b:"], None)
     assert chosen.reference == "b"

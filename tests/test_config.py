@@ -3,6 +3,7 @@
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -111,15 +112,20 @@ def test_importing_config_and_geometry_does_not_import_taichi():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-def test_every_shipped_config_validates(capsys):
-    # `taichifab validate` builds each scene at its own fidelity (the mesh too: about 50 s for all)
-    import re
-    from pathlib import Path
+SHIPPED_CONFIGS = sorted((Path(__file__).parent.parent / "configs").glob("*.yaml"))
 
-    configs = sorted((Path(__file__).parent.parent / "configs").glob("*.yaml"))
-    assert configs
-    for path in configs:
-        assert main(["validate", str(path)]) == 0
-        printed = capsys.readouterr().out
-        elements = re.search(r"valid scene .*; (\d+) elements, (\d+) nodes", printed)
-        assert elements and int(elements.group(1)) > 0 and int(elements.group(2)) > 0, (path, printed)
+
+def test_configs_are_shipped():
+    assert len(SHIPPED_CONFIGS) >= 10
+
+
+@pytest.mark.parametrize("path", SHIPPED_CONFIGS, ids=lambda p: p.stem)
+def test_every_shipped_config_validates(path, capsys):
+    # `taichifab validate` builds each scene at its own fidelity (the mesh too: about 50 s for all,
+    # one scene a test so that the workers share them)
+    import re
+
+    assert main(["validate", str(path)]) == 0
+    printed = capsys.readouterr().out
+    elements = re.search(r"valid scene .*; (\d+) elements, (\d+) nodes", printed)
+    assert elements and int(elements.group(1)) > 0 and int(elements.group(2)) > 0, (path, printed)

@@ -3,6 +3,7 @@
 forces and displacements, single-threaded."""
 
 import numpy as np
+import pytest
 
 from conftest import MESO, run_probe
 
@@ -27,6 +28,8 @@ np.savez(sys.argv[2], disp=sim.state.node_disp.to_numpy(), vel=sim.state.node_ve
 """ % (MESO,)
 
 
+@pytest.mark.slow
+@pytest.mark.ci  # 51 s: the CI tier (README, "Tests")
 def test_plane_cull_drops_no_touching_pair(tmp_path):
     out = {mode: run_probe(tmp_path, _SCRIPT, mode, timeout=600) for mode in ("on", "off")}
     assert int(out["on"]["contacts"]) > 1000  # yarns and sphere really in contact over the steps

@@ -25,7 +25,8 @@ def _run(velocity, limit):
 
     loaded = load_config("configs/rabb_2ply.yaml", QUICK_RABB + [
         f"projectile.velocity_m_s={velocity}", f"contact.penetration_limit={limit}"])
-    return run(loaded, progress=False, threads=1, setup=build(loaded.scene)).summary, None
+    r = run(loaded, progress=False, threads=1, setup=build(loaded.scene))
+    return r.summary, r.history
 
 
 def test_the_length_is_the_spring_mass_estimate():
@@ -36,6 +37,8 @@ def test_the_length_is_the_spring_mass_estimate():
     assert contact_step_length(None, h) == 0.0
 
 
+@pytest.mark.slow
+@pytest.mark.ci  # 95 s: the CI tier (README, "Tests")
 def test_below_its_speed_the_bound_changes_nothing_above_it_holds_the_penetration():
     slow_off, _ = _run(60, "null")
     slow_on, _ = _run(60, 0.4)
@@ -44,13 +47,17 @@ def test_below_its_speed_the_bound_changes_nothing_above_it_holds_the_penetratio
         assert slow_on[key] == slow_off[key], key
     assert slow_on["contact_bound_steps"] == 0 == slow_off["contact_bound_steps"]
 
-    fast_off, _ = _run(400, "null")
+    fast_off, history_off = _run(400, "null")
     fast_on, _ = _run(400, 0.4)
     # the step: L / v = 7.2 ns against the element step's 25 ns, while the FSP keeps nearly all
     # its speed in 2 us
     assert fast_on["steps"] > 2.5 * fast_off["steps"]
     assert fast_on["contact_bound_steps"] > 0.9 * fast_on["steps"] and fast_off["contact_bound_steps"] == 0
     assert fast_off["max_overlap_ratio"] > 1.0  # the edge nodes pass the face without the bound
+    # the history says when: each sample's deepest pair since the one before; the run's is their largest
+    per_sample = history_off["contact/max_overlap_ratio"]
+    assert per_sample.max() == pytest.approx(fast_off["max_overlap_ratio"], rel=1e-12)
+    assert per_sample[0] < per_sample.max()  # not deep from the start
     assert fast_on["max_overlap_ratio"] < 0.5
     # the FSP's own motion is barely touched in the first 2 us either way
     assert fast_on["residual_velocity_m_s"] == pytest.approx(fast_off["residual_velocity_m_s"], rel=2e-3)

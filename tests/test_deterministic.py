@@ -39,6 +39,7 @@ def _assert_same_bits(a, b):
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
+@pytest.mark.slow  # 75 s: the full slow tier (README, "Tests")
 def test_deterministic_mode_is_bit_identical_on_one_and_two_threads(tmp_path):
     one = _step(tmp_path, "one", "true", 1)
     two = _step(tmp_path, "two", "true", 2)

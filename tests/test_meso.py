@@ -30,6 +30,8 @@ def test_elastic_impact_on_the_weave_conserves_energy(formulation):
     assert r.history["energy/ply_1/internal_J"].max() > 1e-3 * r.history["energy/initial_J"][0]  # yarns loaded
 
 
+@pytest.mark.slow
+@pytest.mark.ci  # 43 s: the CI tier (README, "Tests")
 def test_low_speed_is_stopped_without_breakage():
     r = simulator.run(meso_scene("projectile.velocity_m_s=8", "solver.end_time_us=170"), progress=False)
     s = r.summary

@@ -62,6 +62,7 @@ def test_interface_reflection_matched_and_seed():
     assert seed["reflected"] > 5.0 * matched["reflected"]
 
 
+@pytest.mark.slow  # 130 s: the full slow tier; the CI tier runs multi-scale scenes (plies_3, yu_single_ply)
 def test_multiscale_agrees_with_full_meso_on_a_small_scene():
     # 22 mm circular clamp, 200 m/s, fibre_stress_gauge at strength 1.0: meso 185.8 m/s and 10 broken
     # yarns, multiscale 186.3 m/s and 10

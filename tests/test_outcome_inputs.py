@@ -24,6 +24,7 @@ def test_oblique_unobstructed_shot_keeps_its_speed():
     assert 1.0 - (vr / vi) ** 2 < 0.06  # dissipated energy, fraction of the impact energy
 
 
+@pytest.mark.slow  # 110 s: the full slow tier (README, "Tests")
 def test_rebound_is_decided_while_the_plies_still_touch():
     """A slow sphere rebounds from two plies that keep touching each other after it has left.
     The rebound is decided then, before the end time (before the fix any fabric self-contact

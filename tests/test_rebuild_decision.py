@@ -3,6 +3,7 @@ run uses: no host read in the step loop) steps to bit-identical results and the 
 builds as the host decision, on one thread."""
 
 import numpy as np
+import pytest
 
 from conftest import MESO, run_probe
 
@@ -27,6 +28,7 @@ np.savez(sys.argv[2], disp=sim.state.node_disp.to_numpy(), vel=sim.state.node_ve
 """ % (MESO,)
 
 
+@pytest.mark.slow  # 45 s: the full slow tier (README, "Tests")
 def test_device_decision_is_the_host_decision(tmp_path):
     out = {mode: run_probe(tmp_path, _SCRIPT, mode, timeout=600) for mode in ("host", "device")}
     assert 3 <= int(out["host"]["builds"]) < 400  # rebuilt now and then, not every step

@@ -46,6 +46,7 @@ def _compare(tmp_path, *extra):
     return int(new["lists"]), int(old["lists"])
 
 
+@pytest.mark.slow  # 47 s: the full slow tier (README, "Tests")
 def test_per_node_validity_misses_no_contact_and_gathers_fewer_lists(tmp_path):
     new, old = _compare(tmp_path)
     assert new < 0.8 * old

@@ -10,7 +10,8 @@ from taichifab.runloop.recorder import History
 def _sample(t, plies=2, **over):
     parts = plies + 1
     values = dict(time_s=t, position_m=np.array([0.0, 0.0, t]), velocity_m_s=np.array([0.0, 0.0, 100.0]),
-                  contact_force_N=np.zeros(3), contact_nodes=1, projectile_contacts=1, time_step_s=1e-8,
+                  contact_force_N=np.zeros(3), contact_nodes=1, projectile_contacts=1, max_overlap_ratio=0.1,
+                  time_step_s=1e-8,
                   kinetic_J=np.arange(parts, dtype=float) + t, internal_J=np.zeros(parts),
                   hourglass_J=np.full(parts, 0.5), momentum_kg_m_s=np.ones((parts, 3)) * t, contact_J=0.0,
                   friction_J=0.0, eroded_J=0.0, external_work_J=0.0, total_J=1.0, balance_error=0.0,

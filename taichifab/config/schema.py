@@ -105,9 +105,11 @@ class MesoFidelity(Strict):
         default=7, ge=2, le=32, description="elements along a yarn per yarn pitch (7: about 0.107 mm for S706)")
     section: Literal["elliptical", "lenticular"] = Field(default="elliptical", description="yarn cross-section shape")
     formulation: Literal["one_point", "full"] = Field(
-        default="one_point",
-        description="yarn element in-plane formulation: one-point with hourglass control, or fully "
-                    "integrated 2 x 2 Gauss (the reference model's choice)")
+        default="full",
+        description="in-plane formulation of a yarn-level ply's elements: full (2 x 2 Gauss, no hourglass mode; "
+                    "the reference model's choice and the calibration's) or one_point (with hourglass control: "
+                    "cheaper, but where most of the fabric erodes its hourglass modes carry 10-18 % of the "
+                    "internal energy)")
     bending_scale: float = Field(
         default=1.0, ge=0, le=10,
         description="multiplies the yarn bending stiffness E t^3 / 12 of the rotation-free shell; 0 = no bending, -")

@@ -76,7 +76,7 @@ def default_ladder(scene) -> Ladder:
                  Rung("0.25 mm", ("target.element_size_mm=0.25",))]
         return Ladder(tuple(rungs), "0.25 mm")
     coarse = _mesh(2, 3)
-    rungs = [Rung("2x3", coarse), Rung("2x3 full", coarse + ("target.meso.formulation=full",)),
+    rungs = [Rung("2x3", coarse), Rung("2x3 one-point", coarse + ("target.meso.formulation=one_point",)),
              Rung("2x3 f64", coarse + ("solver.precision=f64",)),
              Rung("2x3 penalty 0.25", coarse + ("contact.penalty_scale=0.25",)),
              Rung("2x3 safety 0.5", coarse + ("solver.time_step_safety=0.5",))]
