@@ -24,6 +24,11 @@ def test_a_case_is_held_to_every_threshold():
     # a stop at a physical limit passes only with the knob named; any other failure fails
     assert judge(CASE, 3, None, "taichifab: NaN/inf ...; lower solver.time_step_safety").passed
     assert not judge(CASE, 3, None, "taichifab: something broke").passed
+    # the energy watchdog's stop names a knob too, but it is an instability, not a physical limit
+    unstable = judge(CASE, 3, None, "taichifab: energy balance error 65.7% of the initial energy at t = 17.1 us "
+                                    "exceeds solver.energy_error_limit (10%): the integration is unstable; lower "
+                                    "solver.time_step_safety")
+    assert not unstable.passed and any("unstable" in f for f in unstable.failures)
     assert not judge(CASE, 1, None, "Traceback ...").passed
     # a scene that must be refused passes only when it is, naming the key
     refused = HardCase("y", "a bad scene", None, refused_key="target.ply_gap_mm")
@@ -47,36 +52,33 @@ def test_the_suite_names_its_cases_and_refuses_unknown_ones():
 def test_cheap_hard_cases_pass(case):
     r = run_case(case, "small", threads=1)
     assert r.passed, (r.failures, r.figures, r.message)
+    if case.refused_key is None:  # a run: every figure the suite judges was read from its summary
+        assert {"energy_balance_error", "hourglass_fraction", "max_overlap_ratio", "outcome"} <= set(r.figures)
 
 
 def test_verify_hard_writes_the_json(tmp_path, capsys):
+    # the cheapest case (refused before it runs): the command line and the file, not the physics
     out = tmp_path / "hard.json"
-    status = main(["verify", "--hard", "--case", "long_rebound", "--json", str(out)])
+    status = main(["verify", "--hard", "--case", "plies_interpenetrated", "--json", str(out)])
     assert status == 0, capsys.readouterr()
     data = json.loads(out.read_text())
     assert data["size"] == "small"
     (case,) = data["cases"]
-    assert case["name"] == "long_rebound" and case["passed"] is True
-    assert {"energy_balance_error", "hourglass_fraction", "max_overlap_ratio", "outcome"} <= set(case["figures"])
+    assert case["name"] == "plies_interpenetrated" and case["passed"] is True and case["exit_status"] == 2
 
 
 # The cases that fail today, each for a reason in docs/hard_cases.md: bugs to fix, not thresholds
 # to loosen. strict: a case that starts passing fails here until it is taken off the list; the
-# few within a hair of a bound on the second run (MARGINAL) are not strict, since a run on two
+# few within 10 % of a bound on the third run (MARGINAL) are not strict, since a run on two
 # threads sums its forces in a varying order and can land either side.
 PENETRATION = "load-driven penetration at the projectile's edges or between plies (docs/hard_cases.md)"
-HOURGLASS = "the fabric's one-point quads' hourglass energy passes 10 % of the internal (docs/hard_cases.md)"
-PROJECTILE_HOURGLASS = "the elastic projectile's one-point hexahedra's hourglass energy passes 10 % (docs/hard_cases.md)"
+UNSTABLE = ("the fully integrated yarns with strength x10 go unstable (energy watchdog at 17 us; "
+            "docs/hard_cases.md)")
 KNOWN_FAILURES = {
-    "hypervelocity_1500": HOURGLASS, "hypervelocity_3000": PENETRATION,
-    "cone_on_crossing": PROJECTILE_HOURGLASS, "cone_on_node": PROJECTILE_HOURGLASS,
-    "obliquity_45": PROJECTILE_HOURGLASS, "obliquity_70": f"{PENETRATION}; {HOURGLASS}; {PROJECTILE_HOURGLASS}",
-    "yaw_20_fsp": PENETRATION, "edge_impact": HOURGLASS, "plies_20": PENETRATION,
-    "friction_0": f"{HOURGLASS}; {PROJECTILE_HOURGLASS}", "strength_0_3": HOURGLASS,
-    "strength_10": f"{PENETRATION}; {PROJECTILE_HOURGLASS}", "coarsest_yarn_mesh": HOURGLASS,
-    "elastic_rcc_30_900": HOURGLASS,
+    "obliquity_45": PENETRATION, "obliquity_70": PENETRATION, "yaw_20_fsp": PENETRATION,
+    "edge_impact": PENETRATION, "plies_20": PENETRATION, "strength_10": UNSTABLE,
 }
-MARGINAL = {"hypervelocity_3000", "obliquity_45", "yaw_20_fsp"}  # 0.51, 10.1 %, 0.53 on the second run
+MARGINAL = {"yaw_20_fsp", "edge_impact", "plies_20"}  # 0.50, 0.54, 0.55 on the third run
 
 
 @pytest.mark.slow

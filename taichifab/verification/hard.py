@@ -6,7 +6,8 @@ and the coarsest yarn mesh, a deforming steel cylinder), run to its end by the c
 user would (``python -m taichifab run ... --json``, one process per case), and held to:
 
 - it finished: exit status 0, or, where a physical limit is reached, exit status 3 with a
-  message naming the knob (never a traceback, never a silent NaN); a scene that cannot be run
+  message naming the knob (never a traceback, never a silent NaN; a stop by the energy balance
+  watchdog is an instability and fails); a scene that cannot be run
   (plies starting inside each other) is refused before it runs, exit status 2 naming the key;
 - the energy balance closes within 2 % of the initial energy (eroded, frictional, contact and
   hourglass energy accounted);
@@ -160,6 +161,8 @@ def judge(case: HardCase, status: int, summary: dict | None, message: str) -> Ha
         result.figures["stopped"] = message
         if not names_knob:
             result.failures.append("stopped (exit 3) without naming the knob")
+        if "energy balance error" in message:  # the watchdog caught an instability: no physical limit
+            result.failures.append(f"unstable: stopped by the energy balance watchdog ({message})")
         return result
     if status != 0 or summary is None:
         result.failures.append(f"exit status {status}: {message or 'no message'}")
