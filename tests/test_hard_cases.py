@@ -72,11 +72,9 @@ def test_verify_hard_writes_the_json(tmp_path, capsys):
 # few within 10 % of a bound on the third run (MARGINAL) are not strict, since a run on two
 # threads sums its forces in a varying order and can land either side.
 PENETRATION = "load-driven penetration at the projectile's edges or between plies (docs/hard_cases.md)"
-UNSTABLE = ("the fully integrated yarns with strength x10 go unstable (energy watchdog at 17 us; "
-            "docs/hard_cases.md)")
 KNOWN_FAILURES = {
     "obliquity_45": PENETRATION, "obliquity_70": PENETRATION, "yaw_20_fsp": PENETRATION,
-    "edge_impact": PENETRATION, "plies_20": PENETRATION, "strength_10": UNSTABLE,
+    "edge_impact": PENETRATION, "plies_20": PENETRATION, "strength_10": PENETRATION,
 }
 MARGINAL = {"yaw_20_fsp", "edge_impact", "plies_20"}  # 0.50, 0.54, 0.55 on the third run
 

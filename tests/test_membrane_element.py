@@ -213,3 +213,55 @@ def test_twist_with_full_integration_is_refused_with_both_keys_named():
     with pytest.raises(ConfigError, match="hourglass_out_of_plane.*target.meso.formulation"):
         load_config(None, ["target.model=meso", "target.meso.formulation=full", "solver.hourglass_out_of_plane=twist"])
     load_config(None, ["target.model=macro", "target.meso.formulation=full", "solver.hourglass_out_of_plane=twist"])
+
+
+# A yarn quad of the shipped fabric (KM2 600 denier, homogenise.yarn_material of the scenes):
+# along-yarn modulus 84.6 GPa, across 1.34 GPa, the convected shear 24.4 GPa
+YARN = MembraneProps(density=1440.0, thickness=0.115e-3, E11=84.6e9, E22=1.34e9, G12=24.4e9, nu12=0.0,
+                     strength=None, label="yarn")
+
+
+@pytest.mark.parametrize("formulation", ["one_point", "full"])
+def test_reported_step_of_a_deformed_yarn_quad_is_below_its_critical_step(formulation):
+    """2 / omega_max of one yarn quad (tangent stiffness by central differences of the kernel's
+    forces, lumped masses) bounds the step it reports, in the shapes an impact gives it: stretched
+    along and across the yarn at once (where the current A / longest edge alone overestimates the
+    critical step by 21-30 %: the stiffness is the reference shape's), squeezed across, sheared."""
+    from taichifab.elements.assembly import gather_forces
+    from taichifab.elements.membrane import membrane_forces, membrane_forces_full
+    from taichifab.geometry.mesh import FabricMesh
+    from taichifab.model import build_model
+    from taichifab.state import State
+
+    backend.init("cpu", "f64")
+    X = np.array([[0.0, 0.0, 0.0], [0.107e-3, 0.0, 0.0], [0.107e-3, 0.1e-3, 0.0], [0.0, 0.1e-3, 0.0]])
+    mesh = FabricMesh(node_position=X, node_ply=np.zeros(4, np.int32), node_boundary=np.zeros(4, np.int8),
+                      quad_conn=np.array([[0, 1, 2, 3]]), quad_ply=np.zeros(1, np.int32),
+                      quad_axis=np.array([[1.0, 0.0]]))
+    feats = Features(**{**FEATURES.__dict__, "quad_formulation": formulation})
+    model = build_model(mesh, [YARN], feats, hourglass_coefficient=0.05)
+    state = State(model)
+    kernel = membrane_forces_full if formulation == "full" else membrane_forces
+
+    def evaluate(disp):
+        backend.load(state.node_disp, disp)
+        state.dt_stable[None] = 1.0
+        kernel(model, state, model.quads, False, False, 0)
+        gather_forces(model, state, model.quads)
+        return state.node_force_int.to_numpy().ravel(), float(state.dt_stable[None])
+
+    mass = np.repeat(model.node_mass.to_numpy(), 3)
+    h = 1e-10  # m
+    for F in (np.eye(3), np.diag([1.3, 1.3, 1.0]), np.diag([1.3, 1.6, 1.0]), np.diag([1.0, 0.5, 1.0]),
+              np.diag([1.3, 0.5, 1.0]), np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])):
+        disp = X @ (F - np.eye(3)).T
+        _, reported = evaluate(disp)
+        K = np.zeros((12, 12))
+        for j in range(12):
+            d = np.zeros(12)
+            d[j] = h
+            K[:, j] = -(evaluate(disp + d.reshape(4, 3))[0] - evaluate(disp - d.reshape(4, 3))[0]) / (2 * h)
+        K = 0.5 * (K + K.T) / np.sqrt(np.outer(mass, mass))
+        critical = 2.0 / np.sqrt(np.linalg.eigvalsh(K).max())
+        assert reported <= critical, (F.tolist(), reported, critical)
+        assert reported > 0.5 * critical  # and not needlessly short

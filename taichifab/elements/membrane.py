@@ -8,10 +8,10 @@ f_a = -V (P_a dN_a/dX1 + P_b dN_a/dX2) with P_a = dW/dp, P_b = dW/dq.
 One-point: the centre only, with Flanagan-Belytschko stiffness hourglass control, the mode
 amplitude q_h = sum_a gamma_a u_a on an elastic spring (energy 1/2 k |q_h|^2, counted as
 hourglass energy). Fully integrated: four Gauss points, no hourglass modes, no control.
-Stable step: L = A / (longest edge), dt = L / c (LS-DYNA shell estimate), reduced by the safety
-factor in the integrator. An element whose failure measure (failure.py; by default the maximum
-principal stress) reaches its limit at any point is flagged here and contributes no force from
-this step on.
+Stable step: L = A / (longest edge), dt = L / c (LS-DYNA shell estimate), of the current shape
+and of the reference one, the shorter; reduced by the safety factor in the integrator. An
+element whose failure measure (failure.py; by default the maximum principal stress) reaches its
+limit at any point is flagged here and contributes no force from this step on.
 """
 
 from collections import Counter
@@ -52,17 +52,23 @@ def corner_positions(model, conn, u0, u1, u2, u3):
 
 
 @ti.func
-def report_stable_step(state, quads: ti.template(), conn, x0, x1, x2, x3, i_m):
-    """atomic-min the element's L / c into state.dt_stable (current shape x0..x3): L = A / longest
-    edge for a quad, 2 A / longest edge (the smallest altitude, LS-DYNA's choice) for a triangle
-    (corner 3 = corner 2); both are below the element's exact critical length (a lumped
-    constant-strain triangle: 0.816 h for an equilateral one against 2A/L = 0.866 h, so the 0.9
-    safety factor keeps it stable)."""
+def report_stable_step(state, quads: ti.template(), i_e, conn, x0, x1, x2, x3, i_m):
+    """atomic-min the element's L / c into state.dt_stable: L the shorter of the current shape's
+    (x0..x3) and the reference shape's (quads.length) characteristic lengths, A / longest edge for
+    a quad, 2 A / longest edge (the smallest altitude, LS-DYNA's choice) for a triangle (corner 3
+    = corner 2). The current shape's L follows a quad squeezed or sheared (its shear stiffness
+    grows as the yarn is compressed across); the reference one bounds a quad stretched along
+    both axes, whose stiffness (nominal stresses, reference gradients) does not soften with the
+    stretch while its current L grows (a yarn quad at 1.3 x 1.3: current L / c 1.21 x its critical
+    step; tests/test_membrane_element.py). Both are below the exact critical length of the
+    element (a lumped constant-strain triangle: 0.816 h for an equilateral one against 2A/L =
+    0.866 h, so the 0.9 safety factor keeps it stable)."""
     area = 0.5 * (x2 - x0).cross(x3 - x1).norm()
     edge = ti.max((x1 - x0).norm(), (x2 - x1).norm(), (x3 - x2).norm(), (x0 - x3).norm())
     if conn[2] == conn[3]:
         area *= 2.0
-    ti.atomic_min(state.dt_stable[None], area / edge / quads.materials.wave_speed[i_m])
+    length = ti.min(area / edge, quads.length[i_e])
+    ti.atomic_min(state.dt_stable[None], length / quads.materials.wave_speed[i_m])
 
 
 @ti.func
@@ -145,7 +151,7 @@ def membrane_forces(model: ti.template(), state: ti.template(), quads: ti.templa
             vol = quads.volume[i_e]
             k_hg = quads.hg_stiffness[i_e]
             x0, x1, x2, x3 = corner_positions(model, conn, u0, u1, u2, u3)
-            report_stable_step(state, quads, conn, x0, x1, x2, x3, i_m)
+            report_stable_step(state, quads, i_e, conn, x0, x1, x2, x3, i_m)
             keep_diagonals(state, quads, i_e, conn, x0, x1, x2, x3)
             f0 = -vol * (pa * b[0, 0] + pb * b[0, 1]) - k_hg * g[0] * qh
             f1 = -vol * (pa * b[1, 0] + pb * b[1, 1]) - k_hg * g[1] * qh
@@ -211,7 +217,7 @@ def membrane_forces_full(model: ti.template(), state: ti.template(), quads: ti.t
                 worst = ti.max(worst, s1)
                 weighted += quads.weight_gauss[i_e, gp] * s1
             x0, x1, x2, x3 = corner_positions(model, conn, u0, u1, u2, u3)
-            report_stable_step(state, quads, conn, x0, x1, x2, x3, i_m)
+            report_stable_step(state, quads, i_e, conn, x0, x1, x2, x3, i_m)
             keep_diagonals(state, quads, i_e, conn, x0, x1, x2, x3)
             finish_element(model, state, quads, i_e, conn, f0, f1, f2, f3, strain_energy, ti.f64(0.0), worst,
                            weighted / quads.area[i_e], i_m, erosion, scatter, want_energy)
@@ -224,6 +230,7 @@ class QuadMembranes:
     Fields (from a numpy :class:`~taichifab.elements.quad_reference.QuadPlan`):
       conn (E, 4) node ids; frame (E, 3x2) reference axes e1 (material 1), e2; dndx (E, 4x2)
       shape gradients at the centre, 1/m; gamma (E, 4) hourglass vectors; volume (E,) A t, m^3;
+      length (E,) the reference shape's characteristic length of the stable step, m;
       hg_stiffness (E,) N/m; material (E,) row of ``materials``; ply (E,) ply index;
       full formulation only: dndx_gauss (E, 4, 4x2) 1/m, weight_gauss (E, 4) m^2, area (E,) m^2;
       gather assembly only: node_elem_start (N+1,), node_elem_code (4E,) node incidence.
@@ -257,6 +264,7 @@ class QuadMembranes:
         self.dndx = ti.Matrix.field(4, 2, real, shape=e, layout=aos)
         self.gamma = ti.Vector.field(4, real, shape=e, layout=aos)
         self.volume = ti.field(real, shape=e)
+        self.length = ti.field(real, shape=e)
         self.hg_stiffness = ti.field(real, shape=e)
         self.has_twist_hg = plan.hg_twist_stiffness is not None  # read with ti.static in the kernel
         if self.has_twist_hg:
@@ -271,6 +279,7 @@ class QuadMembranes:
         backend.load(self.dndx, plan.ref.dndx)
         backend.load(self.gamma, plan.ref.gamma)
         backend.load(self.volume, plan.ref.area * plan.thickness)
+        backend.load(self.length, plan.ref.length)
         backend.load(self.hg_stiffness, plan.hg_stiffness)
         backend.load(self.material, plan.material.astype(np.int32))
         backend.load(self.ply, plan.ply.astype(np.int32))

@@ -25,6 +25,8 @@ class QuadReference:
     dndx: (E, 4, 2) gradients of the shape functions at the centre in the frame, 1/m.
     gamma: (E, 4) hourglass base vectors (sum_a gamma_a X_a = 0, sum_a gamma_a = 0), -.
     area: (E,) reference area, m^2. normal: (E, 3) unit normal.
+    length: (E,) the reference shape's characteristic length for the stable step
+    (:func:`characteristic_length`), m.
     """
 
     frame: np.ndarray
@@ -32,6 +34,7 @@ class QuadReference:
     gamma: np.ndarray
     area: np.ndarray
     normal: np.ndarray
+    length: np.ndarray
 
 
 def quad_reference(node_position: np.ndarray, conn: np.ndarray, axis_2d: np.ndarray) -> QuadReference:
@@ -56,7 +59,18 @@ def quad_reference(node_position: np.ndarray, conn: np.ndarray, axis_2d: np.ndar
     h_dot_x = np.einsum("a,eai->ei", HOURGLASS, local)
     gamma = 0.25 * (HOURGLASS[None, :] - np.einsum("ei,eai->ea", h_dot_x, dndx))
     return QuadReference(
-        frame=np.stack([e1, e2], axis=2), dndx=dndx, gamma=gamma, area=4.0 * det, normal=normal)
+        frame=np.stack([e1, e2], axis=2), dndx=dndx, gamma=gamma, area=4.0 * det, normal=normal,
+        length=characteristic_length(x, conn[:, 2] == conn[:, 3]))
+
+
+def characteristic_length(x: np.ndarray, triangle: np.ndarray) -> np.ndarray:
+    """L of the stable step dt = L / c for quads with corners x (E, 4, 3), m: A / longest edge,
+    2 A / longest edge (the smallest altitude) where ``triangle`` (E,) (corner 3 = corner 2),
+    A = |(x2 - x0) x (x3 - x1)| / 2; the formula elements/membrane.py's kernels apply to the
+    current shape."""
+    area = 0.5 * np.linalg.norm(np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]), axis=1)
+    edge = np.linalg.norm(x - np.roll(x, 1, axis=1), axis=2).max(axis=1)
+    return np.where(triangle, 2.0, 1.0) * area / edge
 
 
 GAUSS = 1.0 / np.sqrt(3.0)
