@@ -1,4 +1,4 @@
-"""Command line: ``taichifab run | limit | study | bench | validate | verify`` (also ``python -m taichifab``).
+"""Command line: ``taichifab run | limit | study | bench | validate | verify | export`` (also ``python -m taichifab``).
 
 Exit status: 0 success; 1 a scene check failed (``run --check``); 2 invalid scene or arguments
 (message names the key path); 3 the simulation had to stop (instability, NaN; the message names
@@ -91,6 +91,12 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("config", help="scene YAML file")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
 
+    ex = sub.add_parser("export", help="write a scene's model as an LS-DYNA keyword deck (mm, ms, kg, kN, GPa)")
+    ex.add_argument("config", nargs="?", help="scene YAML file (no CONFIG: the embedded default scene)")
+    ex.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    ex.add_argument("--format", choices=["k"], default="k", help="k: LS-DYNA keyword deck (OpenRadioss reads it too)")
+    ex.add_argument("-o", "--output", type=Path, default=None, help="the deck file (default: out/<scene name>.k)")
+
     ver = sub.add_parser("verify", help="run the closed-form verification cases")
     ver.add_argument("--arch", choices=["cpu", "cuda"], default="cpu")
     ver.add_argument("--json", dest="json_file", type=Path, default=None, help="write the results as JSON")
@@ -142,6 +148,8 @@ def main(argv: list[str] | None = None) -> int:
             return _validate(args)
         if args.command == "verify":
             return _verify(args)
+        if args.command == "export":
+            return _export(args)
     except TaichifabError as exc:
         print(f"taichifab: {exc}", file=sys.stderr)
         return exc.exit_status
@@ -245,6 +253,23 @@ def _validate(args) -> int:
              if setup.layout else ""))
     for note in unread_notes(loaded.scene):
         print(f"  note: {note}")
+    return 0
+
+
+def _export(args) -> int:
+    from .build import build
+    from .config import load_config
+    from .interop.deck import deck_summary, write_deck
+
+    loaded = load_config(args.config, args.overrides)
+    built = build(loaded.scene)
+    path = args.output or Path("out") / f"{loaded.scene.name}.k"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_deck(loaded, path, built)
+    s = deck_summary(loaded, built)
+    masses = ", ".join(f"{name} {1e3 * m:.4g} g" for name, m in s["part_mass_kg"].items())
+    print(f"{path}: LS-DYNA keyword deck of '{loaded.scene.name}' (mm, ms, kg, kN, GPa): {s['nodes']} nodes, "
+          f"{s['shells']} shells, {s['solids']} solids, {s['clamped_nodes']} clamped nodes; parts: {masses}")
     return 0
 
 
