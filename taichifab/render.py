@@ -69,7 +69,7 @@ def displacement_map(result, path: str | Path, plies: list[int] | None = None) -
         colour = w[conn[sel]].mean(axis=1)
         live = alive[sel]
         pc = _displacement_collections(ax, polys, colour, live, w_max)
-        if clamp.kind == "circular":
+        if clamp is not None and clamp.kind == "circular":
             ax.add_patch(plt.Circle((0, 0), 0.5 * clamp.diameter_mm, fill=False, ls="--", color="0.4"))
         _plan_view(ax)
         ax.set_title(f"ply {k + 1}: {int(np.sum(~live))} eroded elements (red)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ..elements.kinds import element_kinds
 from ..features import Features
+from .materials import target_has_yarns
 from .projectile import PlacedProjectile
 
 
@@ -13,7 +14,7 @@ def scene_features(scene, materials: list, projectile: PlacedProjectile) -> Feat
     ``projectile``: erosion when a material has a strength; self-contact for yarns, several plies
     or a meshed projectile; bending hinges for yarn-level targets with target.meso.bending_scale > 0."""
     tgt, solver = scene.target, scene.solver
-    yarns = tgt.model != "macro"
+    yarns = target_has_yarns(tgt)
     bending = yarns and tgt.meso.bending_scale > 0.0
     return Features(
         has_erosion=any(mat.strength is not None for mat in materials),

@@ -20,16 +20,25 @@ YARN, MEMBRANE = 0, 1
 def target_materials(tgt) -> list[MembraneProps]:
     """The materials of a target (config.schema.Target), in material-index order.
 
-    macro: [membrane]; meso: [yarn]; multiscale: [yarn, membrane]. The multi-scale corners do not
+    macro (and a mesh target of membrane parts only): [membrane]; meso: [yarn]; multiscale (and a
+    mesh target with yarn parts): [yarn, membrane]. The multi-scale corners do not
     fail (as in the source: they sit where no perforation happens); with the matched membrane's
     strength (the yarns' failure strain) they eroded in hundreds of elements after the cross
     perforated, where the woven ply would shear (trellis) instead.
     """
-    if tgt.model == "macro":
+    if not target_has_yarns(tgt):
         return [target_membrane(tgt)]
     if tgt.model == "meso":
         return [target_yarn(tgt)]
     return [target_yarn(tgt), dataclasses.replace(target_membrane(tgt), strength=None)]
+
+
+def target_has_yarns(tgt) -> bool:
+    """Whether the target (config.schema.Target) has yarn-level elements: meso and multi-scale
+    plies, a mesh target with a yarn part."""
+    if tgt.model == "mesh":
+        return any(p.material == "yarn" for p in tgt.parts.values())
+    return tgt.model != "macro"
 
 
 def target_yarn(tgt) -> MembraneProps:

@@ -23,7 +23,7 @@ from .stack import clamp_diameter, target_stack
 class Boundary:
     """The target's boundary conditions.
 
-    clamp_kind: 'circular', 'four_edges', 'two_edges' or 'free'; clamp_diameter: the circular
+    clamp_kind: 'circular', 'four_edges', 'two_edges', 'free', or 'deck' (a mesh target's SPCs); clamp_diameter: the circular
     aperture, m (None: none given); fixed_nodes: ids of the clamped (FIXED) fabric nodes, int64,
     sorted (mesh.node_boundary holds the same); yarn_end_nodes: those of them clamped as yarn
     ends by a square clamp of a meso stack (empty otherwise; a multi-scale ply clamps everything
@@ -115,12 +115,12 @@ def build(scene: Scene) -> BuiltScene:
     a validated scene (raises errors.ConfigError for a scene that cannot be meshed or placed)."""
     tgt = scene.target
     check_fabric(tgt.fabric)
-    diameter = clamp_diameter(tgt)
+    diameter = clamp_diameter(tgt) if tgt.clamp is not None else None
     materials = target_materials(tgt)
     stack = target_stack(scene, materials, diameter)
     mesh = stack.mesh
     projectile = place_projectile(scene, mesh, materials[0].thickness)
-    boundary = Boundary(tgt.clamp.kind, diameter, np.flatnonzero(mesh.node_boundary == BoundaryKind.FIXED),
+    boundary = Boundary(tgt.clamp.kind if tgt.clamp is not None else "deck", diameter, np.flatnonzero(mesh.node_boundary == BoundaryKind.FIXED),
                         stack.yarn_end_nodes)
     return BuiltScene(mesh, materials, quad_materials(mesh, materials), boundary, contact_settings(scene),
                       projectile, scene_features(scene, materials, projectile), solver_settings(scene),

@@ -58,6 +58,10 @@ def target_stack(scene, materials: list, diameter: float | None) -> Stack:
     """The stack of ``scene.target`` (config.schema.Scene) with its clamp of aperture
     ``diameter`` (m); ``materials``: build.materials.target_materials (thicknesses, m)."""
     tgt = scene.target
+    if tgt.model == "mesh":
+        from ..interop.import_deck import deck_stack
+
+        return Stack(deck_stack(tgt, materials))
     size = tgt.size_mm * 1e-3
     gap = tgt.ply_gap_mm * 1e-3
     if tgt.model == "macro":

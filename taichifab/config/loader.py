@@ -49,7 +49,26 @@ class LoadedScene:
         that cannot change a run (:data:`NOT_PHYSICS`), so editing another fidelity's table, a
         check or the description leaves the stored runs of this scene valid."""
         physics = {k: v for k, v in self.scene.model_dump(mode="json").items() if k not in NOT_PHYSICS}
+        target = physics["target"]
+        for key in OFF_BY_DEFAULT:
+            if target.get(key) is None:
+                target.pop(key, None)
+        if target.get("mesh_file") is not None:  # the deck's content is physics, its path is not
+            target["mesh_file"] = _file_sha256(Path(target["mesh_file"]))
         return config_hash(yaml.safe_dump(physics, sort_keys=True, default_flow_style=False))
+
+
+OFF_BY_DEFAULT = ("mesh_file", "parts")
+"""Target keys added after stores were written whose default (null) means the feature is off:
+left out of the physics hash while null, so adding them kept every stored run valid."""
+
+
+def _file_sha256(path: Path) -> str:
+    """SHA-256 of a file's bytes (a missing file hashes as its path: the build then refuses it)."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return f"missing:{path}"
 
 
 NOT_PHYSICS = ("name", "description", "fidelity", "fidelities", "checks", "bench")
@@ -243,6 +262,8 @@ def _problems(exc: ValidationError, raw: dict) -> list[tuple[str, str]]:
             msg = f"unknown key; allowed here: {allowed}"
         elif kind == "missing":
             msg = "required key is missing"
+        elif kind == "value_error" and isinstance(err.get("input"), dict):  # a block's own rule: it names its keys
+            msg = err["msg"].removeprefix("Value error, ")
         else:
             msg = f"{err['msg']} (got {err.get('input')!r})"
         if field is not None and field.description and kind != "extra_forbidden":

@@ -151,18 +151,37 @@ class MultiscaleLayout(Strict):
         description="least width of the centre-cross of resolved yarns, mm; null = 2.5 projectile diameters")
 
 
+class DeckPart(Strict):
+    """What one *PART of an imported keyword deck is (target.model: mesh)."""
+
+    material: Literal["yarn", "membrane"] = Field(
+        description="yarn: yarn-level shells of the fabric's yarn material (each connected strip one yarn; "
+                    "nodal thicknesses from the deck); membrane: the target's membrane material")
+    ply: int = Field(default=1, ge=1, le=100, description="the ply the part belongs to, 1 = the impact side")
+
+
 class Target(Strict):
     """The fabric target: a stack of plies."""
 
-    model: Literal["macro", "meso", "multiscale"] = Field(
-        default="macro", description="ply model: macro membrane, full meso yarns, or multi-scale")
+    model: Literal["macro", "meso", "multiscale", "mesh"] = Field(
+        default="macro", description="ply model: macro membrane, full meso yarns, multi-scale, or mesh (the "
+                                     "shells of an LS-DYNA keyword deck, target.mesh_file, mapped by target.parts)")
+    mesh_file: Optional[str] = Field(
+        default=None, description="target.model: mesh: the LS-DYNA keyword deck (.k) the target's nodes, shells "
+                                  "(*ELEMENT_SHELL, with the THICKNESS or BETA option for nodal thicknesses and "
+                                  "material axes) and clamp (*BOUNDARY_SPC_SET) are read from; a path relative to "
+                                  "the working directory")
+    parts: Optional[dict[int, DeckPart]] = Field(
+        default=None, description="target.model: mesh: each shell part of the deck (its PID) as yarn or membrane, "
+                                  "and its ply; every shell part of the deck must be named")
     plies: int = Field(default=1, ge=1, le=100, description="number of plies")
     ply_gap_mm: float = Field(
         default=0.0, ge=0, le=10,
         description="gap between neighbouring plies, mm: 0 (the default) stacks them touching, as armour "
                     "packs are; plies never start interpenetrated (a negative gap is refused: the contact "
                     "would push them apart with energy the balance never held)")
-    size_mm: float = Field(gt=0, le=2000, description="side of the square ply, mm")
+    size_mm: Optional[float] = Field(
+        default=None, gt=0, le=2000, description="side of the square ply, mm (every model but mesh needs it)")
     element_size_mm: float = Field(
         default=0.5, gt=0.01, le=20,
         description="membrane element edge length (macro plies; multiscale corners away from the cross), mm")
@@ -175,11 +194,32 @@ class Target(Strict):
         default=1.0, gt=0, le=10,
         description="multiplies the membrane strength: the macro model's calibration knob (its failure "
                     "at single elements under the projectile is mesh-sensitive), -")
-    clamp: Clamp
+    clamp: Optional[Clamp] = Field(
+        default=None, description="the clamp (every model but mesh needs it; a mesh target's clamp is its deck's SPCs)")
     meso: MesoFidelity = Field(default_factory=MesoFidelity,
                                description="yarn-level mesh (target.model: meso, and the cross of multiscale)")
     multiscale: MultiscaleLayout = Field(default_factory=MultiscaleLayout,
                                          description="centre-cross layout (target.model: multiscale)")
+
+    @model_validator(mode="after")
+    def _mesh_keys_match_the_model(self):
+        if self.model == "mesh":
+            missing = [k for k in ("mesh_file", "parts") if getattr(self, k) is None]
+            if missing:
+                raise ValueError(f"target.model: mesh needs target.{' and target.'.join(missing)}")
+            plies = sorted({p.ply for p in self.parts.values()})
+            if plies != list(range(1, self.plies + 1)):
+                raise ValueError(f"target.parts name plies {plies}, target.plies is {self.plies}: every ply "
+                                 f"1..{self.plies} needs a part, and no part may name another")
+        else:
+            for key in ("size_mm", "clamp"):
+                if getattr(self, key) is None:
+                    raise ValueError(f"target.{key} is required for target.model: {self.model}")
+            extra = [k for k in ("mesh_file", "parts") if getattr(self, k) is not None]
+            if extra:
+                raise ValueError(f"target.{' and target.'.join(extra)} belong to target.model: mesh, not "
+                                 f"{self.model}")
+        return self
 
 
 # --------------------------------------------------------------------------- projectile

@@ -34,6 +34,12 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
     if tgt.model == "macro":
         add(_set(tgt.meso, "target.meso"), "a macro ply has no yarn-level mesh")
         add(_set(tgt.multiscale, "target.multiscale"), "a macro ply has no centre-cross")
+    elif tgt.model == "mesh":
+        add(_set(tgt, "target", {"size_mm", "element_size_mm", "ply_gap_mm", "clamp"}),
+            "a mesh target's geometry and clamp are its deck's (target.mesh_file)")
+        add(_set(tgt.meso, "target.meso", {"elements_across", "elements_per_span", "section"}),
+            "a mesh target's yarn mesh is its deck's")
+        add(_set(tgt.multiscale, "target.multiscale"), "a mesh target's layout is its deck's")
     elif tgt.model == "meso":
         add(_set(tgt, "target", {"element_size_mm", "membrane_material", "membrane_strength_scale"}),
             "a meso ply has no membrane elements")
@@ -41,9 +47,9 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
     else:
         add(_set(tgt, "target", {"membrane_strength_scale"}),
             "the multi-scale ply's membrane corners do not fail (the yarns of the cross do)")
-    if tgt.plies == 1:
+    if tgt.plies == 1 and tgt.model != "mesh":
         add(_set(tgt, "target", {"ply_gap_mm"}), "a single ply has no gap to another")
-    if tgt.clamp.kind != "circular":
+    if tgt.clamp is not None and tgt.clamp.kind != "circular":
         add(_set(tgt.clamp, "target.clamp", {"diameter_mm"}), f"a '{tgt.clamp.kind}' clamp has no diameter")
     meshed = uses_mesh(p)
     if not meshed:

@@ -37,23 +37,14 @@ import numpy as np
 
 from ..build.scene import BuiltScene, build
 from ..config.loader import LoadedScene
+from .conventions import GPA, KG_MM3, MM, MS, THICKNESS_FLOOR
 from .keyword_format import card, comment, id_rows, table_rows, title_card
 
-# SI -> deck units (mm, ms, kg, kN, GPa)
-MM = 1e3         # per m
-MS = 1e3         # per s
-KG_MM3 = 1e-9    # kg/mm^3 per kg/m^3
-GPA = 1e-9       # GPa per Pa
-
 CLAMP_SET = 1    # the clamped nodes' *SET_NODE_LIST id
-# LS-DYNA reads a nodal thickness of 0 as "the section's thickness": a yarn's edge nodes (an
-# elliptical or lenticular section ends at zero thickness) are written at this fraction of the
-# element's thickest node instead (its mass grows by less than 0.1 %)
-THICKNESS_FLOOR = 1e-3
 
 
 @dataclass
-class DeckPart:
+class ExportPart:
     """One *PART of the deck: pid, title, the section and material ids, and the elements it
     holds (quads: fabric element indices; hexes: whether it is the projectile)."""
 
@@ -66,14 +57,14 @@ class DeckPart:
     hgid: int | None = None
 
 
-def _parts(built: BuiltScene) -> list[DeckPart]:
+def _parts(built: BuiltScene) -> list[ExportPart]:
     """Parts in order: for each ply, its yarns then its membrane (those present), then the
     projectile. Section ids: 1 yarn shells, 2 membrane shells, 3 the projectile's solids; material
     ids: 1 + the index in built.materials, the projectile's after them."""
     mesh = built.mesh
     yarn = mesh.quad_yarn >= 0 if mesh.quad_yarn is not None else np.zeros(len(mesh.quad_conn), bool)
     one_point = built.features.quad_formulation == "one_point"
-    parts: list[DeckPart] = []
+    parts: list[ExportPart] = []
     for ply in range(int(mesh.quad_ply.max()) + 1):
         for is_yarn, name, secid in ((True, "yarns", 1), (False, "membrane", 2)):
             quads = np.flatnonzero((mesh.quad_ply == ply) & (yarn == is_yarn))
@@ -82,10 +73,10 @@ def _parts(built: BuiltScene) -> list[DeckPart]:
             materials = np.unique(built.quad_material[quads])
             if len(materials) != 1:
                 raise ValueError(f"ply {ply + 1} {name}: {len(materials)} materials in one region")
-            parts.append(DeckPart(len(parts) + 1, f"ply {ply + 1} {name}", secid, int(materials[0]) + 1, quads,
+            parts.append(ExportPart(len(parts) + 1, f"ply {ply + 1} {name}", secid, int(materials[0]) + 1, quads,
                                   hgid=1 if one_point else None))
     solid_one_point = getattr(built.projectile, "formulation", "full") == "one_point" and not built.projectile_record.rigid
-    parts.append(DeckPart(len(parts) + 1, "projectile", 3, len(built.materials) + 1, projectile=True,
+    parts.append(ExportPart(len(parts) + 1, "projectile", 3, len(built.materials) + 1, projectile=True,
                           hgid=1 if solid_one_point else None))
     return parts
 
@@ -179,7 +170,7 @@ def _controls(built: BuiltScene) -> list[str]:
     return out
 
 
-def _materials(built: BuiltScene, body, parts: list[DeckPart]) -> list[str]:
+def _materials(built: BuiltScene, body, parts: list[ExportPart]) -> list[str]:
     out = []
     if any(p.hgid for p in parts):
         out += [comment("HGID, IHQ, QM: stiffness hourglass control of the one-point elements"), "*HOURGLASS",
@@ -221,7 +212,7 @@ def _nodes(fabric: np.ndarray, solid: np.ndarray) -> list[str]:
         (ids, x[:, 0], x[:, 1], x[:, 2]), ("%8d", "%16.9g", "%16.9g", "%16.9g"))
 
 
-def _shells(built: BuiltScene, parts: list[DeckPart]) -> list[str]:
+def _shells(built: BuiltScene, parts: list[ExportPart]) -> list[str]:
     mesh = built.mesh
     conn = mesh.quad_conn + 1
     thickness = element_thickness(built)

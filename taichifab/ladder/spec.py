@@ -63,11 +63,15 @@ def default_ladder(scene) -> Ladder:
     """The default ladder of a scene (config.schema.Scene), by its model.
 
     Yarn-level (meso, multiscale): the yarn mesh 2 x 3, 4 x 5, 6 x 7 (the finest, the reference),
-    and at 2 x 3 one knob each: the fully integrated element, f64, half the contact penalty, a
+    and at 2 x 3 one knob each: the one-point element, f64, half the contact penalty, a
     time-step safety of 0.5, and the rigid meshed projectile where the scene's is elastic.
     Macro: the membrane element at 1.0, 0.5 and 0.25 mm (the reference) and, at 0.5 mm, f64, half
-    the penalty and a safety of 0.5."""
+    the penalty and a safety of 0.5. A mesh target (its mesh is its deck's) has none: give the
+    rungs (``--rung`` or the scene's bench block)."""
     tgt, p = scene.target, scene.projectile
+    if tgt.model == "mesh":
+        raise ConfigError([("bench", "a mesh target's mesh is its deck's, so it has no default ladder of meshes; "
+                                     "give the rungs (taichifab bench --rung NAME:KEY=VALUE,..., or a bench: block)")])
     if tgt.model == "macro":
         rungs = [Rung("1.0 mm", ("target.element_size_mm=1.0",)), Rung("0.5 mm", ("target.element_size_mm=0.5",)),
                  Rung("0.5 mm f64", ("target.element_size_mm=0.5", "solver.precision=f64")),
