@@ -170,14 +170,26 @@ def _run(args) -> int:
         return _run_list(args, loaded, out)
     setup = build(loaded.scene)  # scene-level checks before Taichi starts
     want_images = loaded.scene.output.images and not args.no_images
-    frames, on_frame = [], None
-    if loaded.scene.output.frames:
+    frames, on_frame, closing = [], None, []
+    output = loaded.scene.output
+    if output.frames:
         series = io.MeshSeries(out, setup.mesh)
+        xdmf = io.XdmfSeries(out, setup.mesh) if output.xdmf else None
+        d3plot = None
+        if output.d3plot:
+            from .interop.d3plot import D3plotSeries
 
-        def record_frame(t, disp, alive):
-            series.add(t, disp, alive)
+            d3plot = D3plotSeries(out, loaded, setup)
+        closing = [s for s in (xdmf, d3plot) if s is not None]
+
+        def record_frame(frame):
+            series.add(frame.time_s, frame.displacement, frame.quad_alive)
+            if xdmf is not None:
+                xdmf.add(frame.time_s, frame.displacement, frame.quad_alive)
+            if d3plot is not None:
+                d3plot.add(frame)
             if want_images:
-                frames.append((t, disp, alive))
+                frames.append((frame.time_s, frame.displacement, frame.quad_alive))
 
         on_frame = record_frame
 
@@ -185,6 +197,7 @@ def _run(args) -> int:
                            on_frame=on_frame)
     path = io.write_result(out, result)
     io.write_vtu(out, result)
+    written = [p for p in (s.close() for s in closing) if p is not None]
     images = []
     if want_images:
         images = render.write_images(out, result)
@@ -192,12 +205,13 @@ def _run(args) -> int:
             images.append(render.animation(result, frames, out / "animation.gif"))
     if args.json:
         print(json.dumps(dict(result.summary, result=str(path), images=[str(i) for i in images],
-                              notes=result.notes)))
+                              series=[str(p) for p in written], notes=result.notes)))
     else:
         print(simulator.summary_line(result))
         for note in result.notes:
             print(f"  note: {note}")
-        print(f"  wrote {path}" + (f" and {len(images)} images" if images else ""))
+        print(f"  wrote {path}" + (f" and {len(images)} images" if images else "")
+              + "".join(f", {p}" for p in written))
     if args.check:
         return _report_checks(loaded.scene.checks, [result.summary])
     return 0

@@ -219,3 +219,47 @@ class MeshSeries:
         tmp_index = self.out / ".series.pvd.partial"
         tmp_index.write_text(text)
         os.replace(tmp_index, self.out / "series.pvd")
+
+
+class XdmfSeries:
+    """The frames as one XDMF + HDF5 time series, ``series.xdmf`` beside ``series.h5`` in
+    ``out_dir``: node displacement (m) as point data, erosion flag and ply as cell data. Written
+    with meshio's TimeSeriesWriter at ``close()``, from inside a temporary folder (the writer puts
+    its .h5 in the working directory and writes the index only when closed), then both files
+    moved into place: a series that is there is complete."""
+
+    def __init__(self, out_dir: str | Path, mesh):
+        self.out = Path(out_dir)
+        self.mesh = mesh
+        self.frames: list = []
+
+    def add(self, time_s: float, displacement: np.ndarray, quad_alive: np.ndarray) -> None:
+        self.frames.append((float(time_s), displacement, quad_alive))
+
+    def close(self) -> Path | None:
+        """Write the series; returns the .xdmf path (None without frames)."""
+        import shutil
+
+        import meshio
+
+        if not self.frames:
+            return None
+        tmp = self.out / ".xdmf.partial"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        here = os.getcwd()
+        m = self.mesh
+        try:
+            os.chdir(tmp)
+            with meshio.xdmf.TimeSeriesWriter("series.xdmf") as writer:
+                writer.write_points_cells(m.node_position, [("quad", m.quad_conn)])
+                for t, disp, alive in self.frames:
+                    writer.write_data(t, point_data={"displacement_m": disp},
+                                      cell_data={"alive": [alive.astype(np.int32)], "ply": [m.quad_ply.astype(np.int32)]})
+        finally:
+            os.chdir(here)
+        os.replace(tmp / "series.h5", self.out / "series.h5")
+        os.replace(tmp / "series.xdmf", self.out / "series.xdmf")
+        shutil.rmtree(tmp, ignore_errors=True)
+        return self.out / "series.xdmf"
+

@@ -23,9 +23,8 @@ plan = build
 def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
         threads: int | None = None, setup: BuiltScene | None = None, on_frame=None) -> RunResult:
     """Run a validated scene; ``arch`` overrides solver.arch; ``threads`` caps the CPU threads;
-    ``setup`` is :func:`build`'s result when the caller already has it; ``on_frame(time_s,
-    node_displacement_m (N, 3), quad_alive (E,))`` is called output.frames times over the run
-    (and at the end)."""
+    ``setup`` is :func:`build`'s result when the caller already has it; ``on_frame(frame)``
+    is called with a runloop.recorder.Frame output.frames times over the run (and at the end)."""
     scene = loaded.scene
     built = setup or build(scene)
     sim = finalize(built, arch or scene.solver.arch, threads=threads)

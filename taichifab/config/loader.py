@@ -49,18 +49,19 @@ class LoadedScene:
         that cannot change a run (:data:`NOT_PHYSICS`), so editing another fidelity's table, a
         check or the description leaves the stored runs of this scene valid."""
         physics = {k: v for k, v in self.scene.model_dump(mode="json").items() if k not in NOT_PHYSICS}
+        for block, keys in OFF_BY_DEFAULT.items():
+            for key, off in keys.items():
+                if physics[block].get(key, off) == off:
+                    physics[block].pop(key, None)
         target = physics["target"]
-        for key in OFF_BY_DEFAULT:
-            if target.get(key) is None:
-                target.pop(key, None)
         if target.get("mesh_file") is not None:  # the deck's content is physics, its path is not
             target["mesh_file"] = _file_sha256(Path(target["mesh_file"]))
         return config_hash(yaml.safe_dump(physics, sort_keys=True, default_flow_style=False))
 
 
-OFF_BY_DEFAULT = ("mesh_file", "parts")
-"""Target keys added after stores were written whose default (null) means the feature is off:
-left out of the physics hash while null, so adding them kept every stored run valid."""
+OFF_BY_DEFAULT = {"target": {"mesh_file": None, "parts": None}, "output": {"d3plot": False, "xdmf": False}}
+"""Keys added after stores were written, by block, with the default that means the feature is
+off: left out of the physics hash while off, so adding them kept every stored run valid."""
 
 
 def _file_sha256(path: Path) -> str:

@@ -368,6 +368,21 @@ class Output(Strict):
         default=0, ge=0, le=1000,
         description="mesh frames over the run, written as a VTU series with a ParaView .pvd index and, "
                     "with images, an animated GIF; 0 = the final state only")
+    d3plot: bool = Field(
+        default=False, description="also write the frames as an LS-DYNA d3plot family (d3plot/, mm, ms, GPa: node "
+                                   "positions, element erosion, the failure measure as shell history variable 1, "
+                                   "the projectile); needs output.frames > 0 and lasso-python (the lsdyna extra)")
+    xdmf: bool = Field(
+        default=False, description="also write the frames as an XDMF + HDF5 time series (series.xdmf beside "
+                                   "series.h5); needs output.frames > 0")
+    @model_validator(mode="after")
+    def _series_need_frames(self):
+        asked = [k for k in ("d3plot", "xdmf") if getattr(self, k)]
+        if asked and self.frames == 0:
+            raise ValueError(f"output.{' and output.'.join(asked)} write the run's frames: set output.frames "
+                             "(e.g. 50)")
+        return self
+
     profile_times_us: list[float] = Field(
         default_factory=list,
         description="times at which the last ply's warp and weft cross-section profiles through the impact "

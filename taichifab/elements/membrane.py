@@ -94,6 +94,7 @@ def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3
     station broke at the last step; any other element fails when worst reaches its limit."""
     failing = 0
     if ti.static(erosion):
+        state.quad_measure[i_e] = ti.cast(worst, ti.f32)
         limit = failure_limit(quads.materials, i_m)
         reached = worst >= limit
         if ti.static(quads.has_gauge):

@@ -57,7 +57,7 @@ class ExportPart:
     hgid: int | None = None
 
 
-def _parts(built: BuiltScene) -> list[ExportPart]:
+def deck_parts(built: BuiltScene) -> list[ExportPart]:
     """Parts in order: for each ply, its yarns then its membrane (those present), then the
     projectile. Section ids: 1 yarn shells, 2 membrane shells, 3 the projectile's solids; material
     ids: 1 + the index in built.materials, the projectile's after them."""
@@ -129,7 +129,7 @@ def deck_text(loaded: LoadedScene, built: BuiltScene | None = None) -> str:
     built = build(loaded.scene) if built is None else built
     scene, mesh = loaded.scene, built.mesh
     body = meshed_projectile(loaded, built)
-    parts = _parts(built)
+    parts = deck_parts(built)
     n_fabric = mesh.node_count
     lines = ["*KEYWORD",
              comment(f"taichifab export of scene '{scene.name}' (config hash {loaded.config_hash})"),
@@ -273,7 +273,7 @@ def deck_summary(loaded: LoadedScene, built: BuiltScene | None = None) -> dict:
     area = 0.5 * np.linalg.norm(np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1]), axis=1)
     density = np.array([built.materials[m].density for m in built.quad_material])
     quad_mass = density * area * element_thickness(built).mean(axis=1)
-    parts = _parts(built)
+    parts = deck_parts(built)
     masses = {p.title: float(quad_mass[p.quads].sum()) for p in parts if not p.projectile}
     masses["projectile"] = float(body.mass)
     return {"nodes": int(mesh.node_count + len(body.mesh.nodes)), "shells": int(len(mesh.quad_conn)),

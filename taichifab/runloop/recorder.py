@@ -313,9 +313,24 @@ class Profiles:
         return out
 
 
+@dataclass
+class Frame:
+    """One mesh frame of a run, SI units: time_s; displacement (N, 3) m of the fabric's nodes;
+    quad_alive (E,) int8; solid_displacement (M, 3) m of a meshed projectile's nodes (None for an
+    analytic one); projectile_centre (3,) m; failure_measure (E,) f32 of each quad this step
+    (failure.py: Pa, or - for a strain criterion; None without erosion)."""
+
+    time_s: float
+    displacement: np.ndarray
+    quad_alive: np.ndarray
+    solid_displacement: np.ndarray | None
+    projectile_centre: np.ndarray
+    failure_measure: np.ndarray | None
+
+
 class Frames:
-    """Mesh frames for ``on_frame(time_s, node_displacement_m (N, 3) f64, quad_alive (E,) int8)``:
-    ``count`` frames evenly over [0, end_time_s) at most one a sample, and one at the end."""
+    """Mesh frames for ``on_frame(frame: Frame)``: ``count`` frames evenly over [0, end_time_s)
+    at most one a sample, and one at the end."""
 
     def __init__(self, model, state, on_frame, count: int, end_time_s: float):
         self.model, self.state, self.on_frame = model, state, on_frame
@@ -334,5 +349,8 @@ class Frames:
             self._send(t)
 
     def _send(self, t: float) -> None:
-        self.on_frame(t, self.state.node_disp.to_numpy()[:self.model.fabric_node_count].astype(np.float64),
-                      self.state.quad_alive.to_numpy().astype(np.int8))
+        n = self.model.fabric_node_count
+        disp = self.state.node_disp.to_numpy().astype(np.float64)
+        measure = self.state.quad_measure.to_numpy() if self.state.quad_measure is not None else None
+        self.on_frame(Frame(t, disp[:n], self.state.quad_alive.to_numpy().astype(np.int8),
+                            disp[n:] if len(disp) > n else None, self.state.projectile_pos.to_numpy(), measure))

@@ -16,7 +16,7 @@ class Runner:
 
     model, state: built from setup (a build.BuiltScene) and scene (config.schema.Scene); arch:
     the Taichi arch used (for the summary); surface: the contact.surface.SurfaceContact, if any;
-    on_frame(time_s, node_displacement_m, quad_alive): see recorder.Frames.
+    on_frame(frame): called with each recorder.Frame (see recorder.Frames).
     """
 
     def __init__(self, model, state, setup, scene, arch: str, surface=None, on_frame=None):
