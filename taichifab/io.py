@@ -22,7 +22,11 @@ result.h5 layout (SI units, names carry units):
   (the deepest contact pair since the previous sample, depth / contact thickness), /history/time_step_s
   /history/momentum/{ply_k, projectile}_kg_m_s (n, 3)
   /damage/eroded_elements (m,) element ids, /damage/failure_time_s (m,); /damage/ply_k attrs
-  eroded_count and, for yarn-level plies, broken_yarns with the dataset broken_yarn_ids
+  eroded_count and, for yarn-level plies, broken_yarns with the dataset broken_yarn_ids, and the
+  damage mechanisms of each yarn at the end (damage.py, :func:`write_mechanisms`): yarn ids
+  broken, pulled_out, slipped, damaged, elastic; per yarn yarn_id, mechanism, slip_m, draw_in_m,
+  peak_failure_ratio, eroded_elements, broken_station, primary; their counts as attributes;
+  /damage/ply_k/at_perforation the same at the sample the ply was perforated (attrs time_s)
   /final/{node_reference_m, node_displacement_m, node_alive, node_ply, node_boundary,
           quad_connectivity, quad_ply, quad_alive}
   /final/projectile/{node_reference_m, node_displacement_m, hexahedra} for a meshed projectile
@@ -124,6 +128,12 @@ def write_result(out_dir: str | Path, result) -> Path:
                 ids = np.asarray(result.final["broken_yarns"][k], dtype=np.int32)
                 ply.create_dataset("broken_yarn_ids", data=ids)
                 ply.attrs["broken_yarns"] = len(ids)
+        for k, ply_damage in result.final.get("mechanisms", {}).items():
+            write_mechanisms(dmg.require_group(f"ply_{k + 1}"), ply_damage)
+        for k, (t, ply_damage) in result.final.get("mechanisms_at_perforation", {}).items():
+            at = dmg.require_group(f"ply_{k + 1}").create_group("at_perforation")
+            at.attrs["time_s"] = t
+            write_mechanisms(at, ply_damage)
         a["perforation_time_per_ply_s"] = np.asarray(s.get("perforation_time_per_ply_s", []), dtype=float)
         for k, t in enumerate(s.get("perforation_time_per_ply_s", [])):
             dmg[f"ply_{k + 1}"].attrs["perforation_time_s"] = t
@@ -154,6 +164,29 @@ def write_result(out_dir: str | Path, result) -> Path:
             mdl.attrs[f"feature_{key}"] = str(value)
     os.replace(tmp, path)
     return path
+
+
+def write_mechanisms(group, ply_damage) -> None:
+    """One ply's damage.PlyDamage into an h5 group: the yarn ids of each mechanism (``broken``,
+    ``pulled_out``, ``slipped``, ``damaged`` flags; ``elastic`` the yarns with none of them), each
+    yarn's region label (``mechanism``, an index into the attribute ``mechanisms``), its largest
+    crossover slip and end draw-in (m), peak failure ratio, eroded elements, first station cut
+    through (-1: none), whether it is primary (under the footprint); the counts as attributes."""
+    from .damage import MECHANISMS
+
+    d = ply_damage
+    for name, flag in (("broken", d.broken), ("pulled_out", d.pulled_out), ("slipped", d.slipped),
+                       ("damaged", d.damaged), ("elastic", d.mechanism == MECHANISMS.index("elastic"))):
+        group.create_dataset(name, data=d.yarn_id[flag].astype(np.int32))
+    for name, values in (("yarn_id", d.yarn_id), ("mechanism", d.mechanism), ("slip_m", d.slip_m),
+                         ("draw_in_m", d.draw_in_m), ("peak_failure_ratio", d.peak_failure_ratio),
+                         ("eroded_elements", d.eroded), ("broken_station", d.broken_station),
+                         ("primary", d.primary.astype(np.int8))):
+        group.create_dataset(name, data=values)
+    group.attrs["mechanisms"] = json.dumps(list(MECHANISMS))
+    group.attrs["pitch_m"] = d.pitch
+    for key, value in d.counts().items():
+        group.attrs[key] = value
 
 
 def write_vtu(out_dir: str | Path, result) -> Path:

@@ -31,7 +31,8 @@ class State:
       quad_failing (E,) failure criterion met this step; quad_fail_time (E,) s (-1 = intact);
       quad_strain_energy (E,) J, written on failure: the energy moved to the eroded account;
       quad_measure (E,) the failure measure of this step, the largest of the element's points
-      (failure.py: Pa, or - for a strain criterion), read by the result series.
+      (failure.py: Pa, or - for a strain criterion), read by the result series; quad_peak_ratio
+      (E,) the largest measure over its limit the quad reached in the run, - (damage.py).
     Projectile: projectile_pos, projectile_vel (3,) m, m/s; projectile_force (3,) N being
       accumulated; projectile_force_last (3,) N of the last completed step.
     Clock: time (f64) s; dt, dt_prev, dt_stable s; step; dt_ratio_max (fixed step / stable);
@@ -70,6 +71,8 @@ class State:
         # each quad's failure measure at this step, the largest of its points (failure.py: Pa, or -
         # for a strain criterion), for the result series (output.d3plot)
         self.quad_measure = ti.field(ti.f32, shape=e) if f.has_erosion else None
+        # the largest measure / limit each quad has reached over the run (damage.py: elastic yarns)
+        self.quad_peak_ratio = ti.field(ti.f32, shape=e) if f.has_erosion else None
         self.quad_strain_energy = ti.field(ti.f64, shape=e) if f.has_erosion else None
         self.node_live_elems = ti.field(ti.i32, shape=n) if f.has_erosion else None
         # current positions, kept only for the single-surface contact (read many times per step)

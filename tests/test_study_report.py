@@ -35,7 +35,9 @@ def synthetic_cell(label, plies, projectile, v_bl, p, folder: Path, velocities=N
         runs.append(dict(impact_velocity_m_s=v, residual_velocity_m_s=vr, perforated=v > v_bl,
                          outcome="perforated" if v > v_bl else "rebounded", projectile_mass_kg=MASS_KG,
                          wall_time_s=10.0 + v / 100, broken_yarns_per_ply=[3] * plies, eroded_per_ply=[20] * plies,
-                         energy_balance_error=0.01, result=f"/runs/{label}/{v:g}/result.h5", role="bracket"))
+                         energy_balance_error=0.01, result=f"/runs/{label}/{v:g}/result.h5", role="bracket",
+                         damage_per_ply=[dict(broken_slipped=2, broken=1, pulled_out=0, slipped=4, damaged=1,
+                                              elastic=40 + k) for k in range(plies)]))
     e = 0.5 * MASS_KG * v_bl ** 2
     weights = np.linspace(2.0, 1.0, plies)
     limit = dict(v0_m_s=0.95 * v_bl, v100_m_s=1.05 * v_bl, v_bl_m_s=v_bl, v_bl_ci_m_s=[0.97 * v_bl, 1.03 * v_bl],
@@ -91,6 +93,7 @@ def test_report_files_columns_and_numbers_match_the_input(tmp_path):
         assert float(row["dissipated_energy_J"]) == pytest.approx(0.5 * MASS_KG * (vi ** 2 - vr ** 2))
         assert float(row["nrv"]) == pytest.approx((vi - max(vr, 0)) / vi)
         assert row["broken_yarns_per_ply"] == "3;3;3" and row["broken_yarns"] == "9"
+        assert row["mechanisms_per_ply"] == "3/0/4/1/40; 3/0/4/1/41; 3/0/4/1/42"  # broken/pulled out/slipped/...
 
     limits = _read(folder / "limits.csv")
     assert list(limits[0]) == LIMIT_COLUMNS + ["axes.configs"] and len(limits) == 4
@@ -109,6 +112,7 @@ def test_report_files_columns_and_numbers_match_the_input(tmp_path):
     assert md.startswith("# Ply count") and "](residual_vs_impact.png)" in md and "](limits.csv)" in md
     assert f"| 3 plies | 3 | fsp .22 | {cells[0].limit['v0_m_s']:.1f} |" in md
     assert "](../3_plies_first.png)" in md  # images linked relative to the report folder
+    assert "| 3/0/4/1/40; 3/0/4/1/41; 3/0/4/1/42 |" in md  # the runs table's mechanisms column
 
 
 def test_projectile_bars_and_a_velocity_list_study_without_limits(tmp_path):

@@ -72,7 +72,7 @@ def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
     yg.station_section_stress(state, quads, gauge)  # the dead station breaks now, at 1 us
     state.time[None] = 1e-6 + 0.5 * unloading  # its window is still unloading
     yg.station_gauge_stress(state, quads, gauge)
-    yg.flag_broken_stations(quads, gauge)
+    yg.flag_broken_stations(state, quads, gauge)
 
     volume = quads.volume.to_numpy().astype(np.float64)
     section = np.array([np.sum(measure[q] * volume[q]) / np.sum(volume[q])
@@ -115,6 +115,10 @@ def test_section_and_gauge_stresses_and_the_break_rule_against_numpy():
         js = np.arange(plan.window_lo[k], plan.window_hi[k] + 1)
         peak = all(g[j] < g[k] or (g[j] == g[k] and j >= k) for j in js)
         assert broke[k] == (g[k] >= strength and peak), k
+    # each element keeps its station's largest non-local stress over the strength (damage.py reads it)
+    ratio = state.quad_peak_ratio.to_numpy()
+    for k, q in enumerate(np.split(plan.station_quads, plan.station_start[1:-1])):
+        assert np.allclose(ratio[q], g[k] / strength, rtol=1e-5), k
     # a station's quads are flagged together or not at all
     partly = [pending[q].any() and not pending[q].all() for q in np.split(plan.station_quads, plan.station_start[1:-1])]
     assert not any(partly)

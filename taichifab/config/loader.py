@@ -59,9 +59,12 @@ class LoadedScene:
         return config_hash(yaml.safe_dump(physics, sort_keys=True, default_flow_style=False))
 
 
-OFF_BY_DEFAULT = {"target": {"mesh_file": None, "parts": None}, "output": {"d3plot": False, "xdmf": False}}
-"""Keys added after stores were written, by block, with the default that means the feature is
-off: left out of the physics hash while off, so adding them kept every stored run valid."""
+OFF_BY_DEFAULT = {"target": {"mesh_file": None, "parts": None},
+                  "output": {"d3plot": False, "xdmf": False,
+                             "damage": {"pull_out_pitch_fraction": 0.5, "slip_pitch_fraction": 0.25}}}
+"""Keys added after stores were written, by block, with their default (the feature off, or the
+default thresholds): left out of the physics hash while at it, so adding them kept every stored
+run valid."""
 
 
 def _file_sha256(path: Path) -> str:

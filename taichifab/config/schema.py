@@ -360,6 +360,20 @@ class Solver(Strict):
         return self
 
 
+class DamageThresholds(Strict):
+    """When a yarn counts as pulled out or slipped (damage.py; docs/damage.md has the reasons for
+    the defaults): fractions of the ply's yarn pitch."""
+
+    pull_out_pitch_fraction: float = Field(
+        default=0.5, gt=0, le=100,
+        description="a yarn whose free end slid inwards along its axis by more than this many yarn pitches is "
+                    "pulled out (0.5: past the midpoint to the first crossing yarn)")
+    slip_pitch_fraction: float = Field(
+        default=0.25, gt=0, le=100,
+        description="a yarn that slid along its axis relative to a crossing yarn by more than this many yarn "
+                    "pitches at a crossover has slipped (0.25: about the gap between neighbouring yarns)")
+
+
 class Output(Strict):
     """What a run writes besides result.h5."""
 
@@ -383,6 +397,10 @@ class Output(Strict):
                              "(e.g. 50)")
         return self
 
+    damage: DamageThresholds = Field(
+        default_factory=DamageThresholds,
+        description="thresholds of the damage mechanisms of each yarn (result.h5 /damage/ply_k, the summary's "
+                    "damage_per_ply)")
     profile_times_us: list[float] = Field(
         default_factory=list,
         description="times at which the last ply's warp and weft cross-section profiles through the impact "

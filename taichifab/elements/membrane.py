@@ -97,10 +97,14 @@ def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3
         state.quad_measure[i_e] = ti.cast(worst, ti.f32)
         limit = failure_limit(quads.materials, i_m)
         reached = worst >= limit
+        on_gauge = 0
         if ti.static(quads.has_gauge):
             if quads.gauge.quad_station[i_e] >= 0:
+                on_gauge = 1
                 quads.gauge.quad_measure[i_e] = mean
                 reached = quads.gauge.quad_pending[i_e] != 0
+        if limit > 0.0 and on_gauge == 0:  # a gauge station's peak is its gauge stress (yarn_gauge.py)
+            state.quad_peak_ratio[i_e] = ti.max(state.quad_peak_ratio[i_e], ti.cast(worst / limit, ti.f32))
         if limit > 0.0 and reached:
             failing = 1
             state.quad_failing[i_e] = ti.i8(1)

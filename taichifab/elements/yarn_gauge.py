@@ -198,7 +198,7 @@ class YarnGauge:
         station_section_stress(state, quads, self)
         flag_debris(quads, self)
         station_gauge_stress(state, quads, self)
-        flag_broken_stations(quads, self)
+        flag_broken_stations(state, quads, self)
         launches["yarn_gauge"] += 4
 
 
@@ -277,12 +277,18 @@ def station_gauge_stress(state: ti.template(), quads: ti.template(), gauge: ti.t
 
 
 @ti.kernel
-def flag_broken_stations(quads: ti.template(), gauge: ti.template()):
+def flag_broken_stations(state: ti.template(), quads: ti.template(), gauge: ti.template()):
     """A station breaks where its non-local stress reaches its material's strength and is the
-    largest in its window (ties: the lower station id); its elements are flagged to erode."""
+    largest in its window (ties: the lower station id); its elements are flagged to erode. Each
+    element keeps the largest non-local stress over strength its station reached
+    (state.quad_peak_ratio)."""
     for k in range(gauge.count):
         value = gauge.station_gauge[k]
         limit = quads.materials.strength[gauge.station_material[k]]
+        if limit > 0.0:
+            for i in range(gauge.station_start[k], gauge.station_start[k + 1]):
+                i_e = gauge.station_quads[i]
+                state.quad_peak_ratio[i_e] = ti.max(state.quad_peak_ratio[i_e], ti.cast(value / limit, ti.f32))
         if limit > 0.0 and value >= limit:
             largest = 1
             for j in range(gauge.window_lo[k], gauge.window_hi[k] + 1):

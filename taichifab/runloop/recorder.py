@@ -281,6 +281,54 @@ class PeakDeflection:
         return dict(time_s=self.time_s, node_displacement_m=self.node_displacement_m)
 
 
+class DamageWatch:
+    """The damage mechanisms of each yarn (damage.py): of each ply at the output sample where it
+    was perforated (the rule of outcome.perforation_times: from the projectile's first contact on,
+    nothing of the ply ahead of the nose while it still moves into the target), and of the whole
+    stack at the end. Nothing for a model without yarns.
+
+    footprint: damage.footprints of the shot line; thresholds: damage.Thresholds; shot_direction
+    (3,) the unit initial velocity.
+    """
+
+    def __init__(self, model, state, footprint: dict, thresholds, shot_direction: np.ndarray):
+        from .. import damage
+
+        self.model, self.state, self.footprint, self.thresholds = model, state, footprint, thresholds
+        self.shot_direction = shot_direction
+        self.topology = damage.topology(model.mesh, model.ply_count)
+        self.at_perforation: dict = {}  # ply -> (time s, damage.PlyDamage)
+        self._touched = False
+
+    def observe(self, history: History) -> None:
+        """Look at the latest sample: classify each ply with yarns in the sample it is perforated."""
+        if not self.topology.plies:
+            return
+        self._touched = self._touched or history.projectile_contacts[-1] > 0
+        moving_in = float(np.dot(history.velocity_m_s[-1], self.shot_direction)) > 0.0
+        if not (self._touched and moving_in):
+            return
+        ahead = history.ahead_per_ply[-1]
+        new = [k for k in self.topology.plies if k not in self.at_perforation and ahead[k] == 0]
+        if new:
+            from .. import damage
+
+            topo = damage.DamageTopology({k: self.topology.plies[k] for k in new})
+            for k, ply in self.classify(topo).items():
+                self.at_perforation[k] = (float(history.time_s[-1]), ply)
+
+    def classify(self, topo=None) -> dict:
+        """damage.classify of the present state ({ply: PlyDamage}); topo: some plies (None: all)."""
+        from .. import damage
+
+        m, s = self.model, self.state
+        nf = m.fabric_node_count
+        disp = s.node_disp.to_numpy()[:nf].astype(np.float64)
+        alive = s.quad_alive.to_numpy().astype(bool)[:m.quad_count]
+        peak = s.quad_peak_ratio.to_numpy()[:m.quad_count] if s.quad_peak_ratio is not None else None
+        return damage.classify(topo or self.topology, m.mesh, disp, alive, peak, self.footprint, self.thresholds)
+
+
 class Profiles:
     """The last ply's warp (along x, nodes near y = 0) and weft (along y, near x = 0)
     cross-sections through the impact point at the given times (s): a list of

@@ -61,7 +61,9 @@ class Summary:
     energy over the internal
     energy (fabric and projectile) at the sample where the internal energy peaked, - (how much of
     the deformation the hourglass springs, not the elements, carried); projectile_hourglass_fraction
-    the same for the projectile alone (its hexahedra; 0 for a rigid one).
+    the same for the projectile alone (its hexahedra; 0 for a rigid one); damage_per_ply: each
+    ply's damage.PlyDamage.counts at the end (yarns per mechanism, broken primary / secondary,
+    the largest slip and end draw-in, m; None for a ply without yarns; None: no yarns at all).
     """
 
     impact_velocity_m_s: float
@@ -94,30 +96,38 @@ class Summary:
     contact_bound_steps: int = 0
     hourglass_fraction: float = 0.0
     projectile_hourglass_fraction: float = 0.0
+    damage_per_ply: list | None = None
 
 
 @dataclass
 class Damage:
     """Erosion at the end: quad_alive (E,) bool; eroded_elements (m,) int64 element ids;
     failure_time_s (m,) s (empty without erosion); broken_yarns: yarn ids of each ply ([]: no yarns);
-    eroded_per_ply: eroded element count of each ply."""
+    eroded_per_ply: eroded element count of each ply; mechanisms: {ply: damage.PlyDamage} at the
+    end, and mechanisms_at_perforation {ply: (time s, damage.PlyDamage)} of each perforated ply at
+    its perforation (both empty without yarns)."""
 
     quad_alive: np.ndarray
     eroded_elements: np.ndarray
     failure_time_s: np.ndarray
     broken_yarns: list
     eroded_per_ply: list
+    mechanisms: dict = field(default_factory=dict)
+    mechanisms_at_perforation: dict = field(default_factory=dict)
 
 
-def damage(model, state) -> Damage:
-    """The :class:`Damage` of the final state."""
+def damage(model, state, watch=None) -> Damage:
+    """The :class:`Damage` of the final state; watch: the run's recorder.DamageWatch (None: no
+    mechanisms)."""
     m, s = model, state
     alive = s.quad_alive.to_numpy().astype(bool)[:m.quad_count]
     eroded = np.flatnonzero(~alive)
     fail_time = s.quad_fail_time.to_numpy()[eroded].astype(np.float64) if m.features.has_erosion else np.zeros(0)
     broken = [ids.tolist() for ids in broken_yarns_per_ply(m.mesh, alive, m.ply_count)]
+    mechanisms = watch.classify() if watch is not None and watch.topology.plies else {}
     return Damage(alive, eroded.astype(np.int64), fail_time, broken,
-                  [int(np.sum(m.mesh.quad_ply[eroded] == k)) for k in range(m.ply_count)])
+                  [int(np.sum(m.mesh.quad_ply[eroded] == k)) for k in range(m.ply_count)],
+                  mechanisms, dict(watch.at_perforation) if watch is not None else {})
 
 
 def final_state(model, state, quad_alive: np.ndarray) -> dict:
@@ -150,6 +160,8 @@ def final_record(model, state, dmg: Damage, profiles: list, peak: dict | None) -
     final["eroded_elements"] = dmg.eroded_elements
     final["failure_time_s"] = dmg.failure_time_s
     final["broken_yarns"] = dmg.broken_yarns
+    final["mechanisms"] = dmg.mechanisms
+    final["mechanisms_at_perforation"] = dmg.mechanisms_at_perforation
     final["profiles"] = profiles
     if peak is not None:
         final["peak_deflection"] = peak
@@ -228,6 +240,8 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         hourglass_fraction=hourglass_fraction(history),
         projectile_hourglass_fraction=_peak_ratio(history["energy/projectile/hourglass_J"],
                                                   history["energy/projectile/internal_J"]),
+        damage_per_ply=([dmg.mechanisms[k].counts() if k in dmg.mechanisms else None for k in range(m.ply_count)]
+                        if dmg.mechanisms else None),
     )
 
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from . import results
 from .outcome import OutcomeTracker
-from .recorder import Frames, PeakDeflection, Profiles, Recorder
+from .recorder import DamageWatch, Frames, PeakDeflection, Profiles, Recorder
 from .stepper import StabilityGuard, Stepper
 
 
@@ -35,6 +35,7 @@ class Runner:
         self.frames = Frames(model, state, on_frame, scene.output.frames, sv.end_time)
         self.tracker = OutcomeTracker()
         self.shot_direction = np.asarray(v0, dtype=float) / max(float(np.linalg.norm(v0)), 1e-300)
+        self.damage = DamageWatch(model, state, _footprints(model, setup), _thresholds(scene), self.shot_direction)
 
     @property
     def history(self):
@@ -57,6 +58,7 @@ class Runner:
         self.peak.observe(h)
         self.profiles.observe(t)
         self.frames.observe(t)
+        self.damage.observe(h)
         if not self.setup.solver.early_stop:
             return False
         return self.tracker.update(t, *self._outcome_inputs()) is not None
@@ -71,10 +73,26 @@ class Runner:
 
     def _result(self, loaded, wall_time_s: float) -> results.RunResult:
         m, s = self.model, self.state
-        dmg = results.damage(m, s)
+        dmg = results.damage(m, s, self.damage)
         summary = results.summarise(self.setup, self.scene, m, s, self.arch, self.history, self.tracker, dmg,
                                     wall_time_s, self.surface)
         final = results.final_record(m, s, dmg, self.profiles.taken, self.peak.record())
         return results.RunResult(loaded, self.setup, self.history, final, results.summary_dict(summary),
                                  results.run_notes(self.tracker, self.scene, m, s),
                                  dict(self.integrator.launch_counts))
+
+
+def _footprints(model, setup) -> dict:
+    """damage.footprints of the projectile's shot line over the model's plies."""
+    from ..damage import footprints
+
+    return footprints(model.mesh, model.ply_count, np.asarray(setup.projectile_start, dtype=float),
+                      np.asarray(setup.projectile_velocity, dtype=float), float(setup.projectile.radius))
+
+
+def _thresholds(scene):
+    """damage.Thresholds of the scene's output.damage."""
+    from ..damage import Thresholds
+
+    d = scene.output.damage
+    return Thresholds(d.pull_out_pitch_fraction, d.slip_pitch_fraction)

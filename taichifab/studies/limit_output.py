@@ -38,6 +38,7 @@ def report_dict(report) -> dict:
                       residual_velocity_m_s=float(near["residual_velocity_m_s"]), outcome=near["outcome"],
                       ply_energy_J=report.ply_energy_J, eroded_J=report.eroded_J, friction_J=report.friction_J,
                       projectile_energy_lost_J=energy_lost_J(near), broken_yarns_per_ply=report.broken_yarns_per_ply,
+                      damage_per_ply=near.get("damage_per_ply"),
                       images=report.images, result=near.get("result")),
         notes=report.notes)
 

@@ -17,6 +17,8 @@ prints it, read by key, every key but the first three optional:
 ``broken_yarns_per_ply``   list, from the impact side (null for membrane plies)
 ``eroded_per_ply``         list of eroded element counts
 ``energy_balance_error``   fraction of the initial kinetic energy
+``damage_per_ply``         list of damage.PlyDamage.counts per ply (null: no yarns), for the
+                           mechanisms column (:func:`mechanisms_text`)
 ``result``                 path of the run's result.h5
 ``role``                   what the run was for: 'bracket', 'residual', 'at_limit', 'list'
 =========================  =====================================================================
@@ -39,6 +41,7 @@ the ballistic-limit engine fills; any key may be missing or None.
 ``v_at_limit_m_s``         impact velocity of the run the next three come from (nearest V_bl)
 ``energy_per_ply_J``       energy absorbed per ply at V_bl, J, list from the impact side
 ``broken_yarns_per_ply``   broken yarns per ply at V_bl, list
+``damage_per_ply``         the damage mechanisms per ply of that run (as in a run row)
 ``images``                 {first_ply: PNG path, last_ply: PNG path} of the damage at V_bl
 =========================  =====================================================================
 
@@ -60,14 +63,15 @@ from . import report_plots
 
 RUN_COLUMNS = ["cell", "role", "impact_velocity_m_s", "residual_velocity_m_s", "perforated", "outcome",
                "dissipated_energy_J", "nrv", "nake", "broken_yarns", "eroded_elements", "broken_yarns_per_ply",
-               "eroded_per_ply", "energy_balance_error", "wall_time_s", "result"]
+               "eroded_per_ply", "mechanisms_per_ply", "energy_balance_error", "wall_time_s", "result"]
 """study.csv. nrv = (v_i − max(v_r, 0)) / v_i, nake = (v_i² − v_r²) / v_i² (the source's normalised
-residual velocity and absorbed kinetic energy); lists are ';'-separated."""
+residual velocity and absorbed kinetic energy); mechanisms_per_ply: :func:`mechanisms_text`;
+lists are ';'-separated."""
 
 LIMIT_COLUMNS = ["cell", "compute", "plies", "areal_density_kg_m2", "projectile", "v0_m_s", "v100_m_s", "v50_m_s",
                  "v_bl_m_s", "v_bl_lo_m_s", "v_bl_hi_m_s", "p", "p_lo", "p_hi", "a", "a_lo", "a_hi", "runs",
-                 "wall_time_s", "v_at_limit_m_s", "energy_per_ply_J", "broken_yarns_per_ply", "first_ply_image",
-                 "last_ply_image"]
+                 "wall_time_s", "v_at_limit_m_s", "energy_per_ply_J", "broken_yarns_per_ply", "mechanisms_per_ply",
+                 "first_ply_image", "last_ply_image"]
 """limits.csv, then one column per study axis, ``axes.<key>`` (a mapping value as JSON)."""
 
 
@@ -139,7 +143,21 @@ def run_quantities(run: dict) -> dict:
     broken, eroded = run.get("broken_yarns_per_ply"), run.get("eroded_per_ply")
     return dict(dissipated_energy_J=0.5 * float(mass) * (vi * vi - vr * vr) if mass is not None else None,
                 nrv=(vi - max(vr, 0.0)) / vi, nake=(vi * vi - vr * vr) / (vi * vi),
-                broken_yarns=sum(broken) if broken else None, eroded_elements=sum(eroded) if eroded else None)
+                broken_yarns=sum(broken) if broken else None, eroded_elements=sum(eroded) if eroded else None,
+                mechanisms_per_ply=mechanisms_text(run.get("damage_per_ply")))
+
+
+def mechanisms_text(damage_per_ply) -> str | None:
+    """Yarns per damage mechanism of each ply (damage.py) as 'broken/pulled out/slipped/damaged/
+    elastic', plies '; '-separated from the impact side ('–' for a ply without yarns); broken
+    counts the broken yarns that also slipped. None when the run has no such record."""
+    if not damage_per_ply:
+        return None
+    parts = []
+    for c in damage_per_ply:
+        parts.append("–" if not c else
+                     f"{c['broken'] + c['broken_slipped']}/{c['pulled_out']}/{c['slipped']}/{c['damaged']}/{c['elastic']}")
+    return "; ".join(parts)
 
 
 def runs_csv(cells: list[CellResult]) -> str:
@@ -164,6 +182,7 @@ def limits_csv(cells: list[CellResult]) -> str:
                             ("a_lo", "a_hi", "a_ci")):
             row[lo], row[hi] = lim.get(key) or (None, None)
         images = lim.get("images") or {}
+        row["mechanisms_per_ply"] = mechanisms_text(lim.get("damage_per_ply"))
         row.update(cell=c.label, compute=c.compute, plies=c.plies, areal_density_kg_m2=c.areal_density_kg_m2,
                    projectile=c.projectile, first_ply_image=images.get("first_ply"),
                    last_ply_image=images.get("last_ply"))
@@ -225,14 +244,14 @@ def limits_table(cells: list[CellResult]) -> list[str]:
 
 def runs_table(cell: CellResult) -> list[str]:
     """The markdown table of one cell's runs."""
-    lines = ["| impact (m/s) | residual (m/s) | outcome | dissipated (J) | NRV | NAKE | broken yarns | wall (s) |",
-             "|" + "---|" * 8]
+    lines = ["| impact (m/s) | residual (m/s) | outcome | dissipated (J) | NRV | NAKE | broken yarns "
+             "| yarns broken/pulled out/slipped/damaged/elastic per ply | wall (s) |", "|" + "---|" * 9]
     for run in sorted(cell.runs, key=lambda r: float(r["impact_velocity_m_s"])):
         q = run_quantities(run)
         lines.append(f"| {_num(run['impact_velocity_m_s'])} | {_num(run['residual_velocity_m_s'])} "
                      f"| {run.get('outcome', '–')} | {_num(q['dissipated_energy_J'], '.3g')} | {q['nrv']:.3f} "
                      f"| {q['nake']:.3f} | {q['broken_yarns'] if q['broken_yarns'] is not None else '–'} "
-                     f"| {_num(run.get('wall_time_s'))} |")
+                     f"| {q['mechanisms_per_ply'] or '–'} | {_num(run.get('wall_time_s'))} |")
     return lines
 
 

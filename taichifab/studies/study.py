@@ -141,6 +141,7 @@ def limit_row(report, images: bool = True) -> dict:
     row = dict(v0_m_s=s.v0_m_s, v100_m_s=s.v100_m_s, v_bl_m_s=report.v_bl_m_s, runs=s.runs,
                v_at_limit_m_s=float(report.nearest["impact_velocity_m_s"]),
                energy_per_ply_J=list(report.ply_energy_J), broken_yarns_per_ply=report.broken_yarns_per_ply,
+               damage_per_ply=report.nearest.get("damage_per_ply"),
                notes=list(report.notes))
     if fit is not None:
         row.update(v_bl_ci_m_s=list(fit.v_bl_ci_m_s), p=fit.p, p_ci=list(fit.p_ci), a=fit.a,
