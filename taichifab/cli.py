@@ -193,14 +193,22 @@ def _run(args) -> int:
 
         on_frame = record_frame
 
+    view = None
+    if want_images:
+        from .render3d import RunView
+
+        view = RunView(out, tuple(output.image_size), animate=bool(output.frames))
     result = simulator.run(loaded, arch=args.arch, progress=not args.quiet, threads=args.threads, setup=setup,
-                           on_frame=on_frame)
+                           on_frame=on_frame, view=view)
+    images = []
+    if view is not None:  # from the run's fields, before anything else starts Taichi again
+        images = view.finish(result)
+        result.notes.extend(view.notes)
     path = io.write_result(out, result)
     io.write_vtu(out, result)
     written = [p for p in (s.close() for s in closing) if p is not None]
-    images = []
     if want_images:
-        images = render.write_images(out, result)
+        images = render.write_images(out, result) + images
         if frames:
             images.append(render.animation(result, frames, out / "animation.gif"))
     if args.json:

@@ -48,6 +48,42 @@ def fabric_probe(model: ti.template(), state: ti.template(), erosion: ti.templat
             ti.atomic_max(out[1], ti.f64(ti.abs(state.node_disp[i_n][2])))
 
 
+WAVE_FRONT_FRACTION = 0.05
+"""The transverse wave front of a ply is the farthest its out-of-plane displacement reaches this
+fraction of the ply's largest (a kink travelling outwards; 5 % keeps the front off the noise)."""
+
+WAVE_FRONT_FLOOR_M = 1.0e-6
+"""m. No front while a ply's largest deflection is below this (before the wave starts)."""
+
+
+@ti.kernel
+def wave_front_probe(model: ti.template(), state: ti.template(), erosion: ti.template(), plies: ti.i32,
+                     shot_xy: ti.template(), out: ti.template()):
+    """The transverse wave front of each ply: out[k] = the largest |u_z| of ply k's live free nodes,
+    m; out[plies + k] = the largest in-plane distance, in the current (laboratory) positions, from
+    ply k's shot-line node's reference position (shot_xy, m) of a node deflected by at least
+    WAVE_FRONT_FRACTION of that (0 below WAVE_FRONT_FLOOR_M), m: what a high-speed camera sees."""
+    for k in range(2 * plies):
+        out[k] = 0.0
+    for i_n in range(model.fabric_node_count):
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED
+        if ti.static(erosion):
+            live = live and state.node_alive[i_n] != 0
+        if live:
+            ti.atomic_max(out[model.node_ply[i_n]], ti.f64(ti.abs(state.node_disp[i_n][2])))
+    for i_n in range(model.fabric_node_count):
+        k = model.node_ply[i_n]
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED
+        if ti.static(erosion):
+            live = live and state.node_alive[i_n] != 0
+        peak = out[k]
+        if live and peak >= WAVE_FRONT_FLOOR_M and ti.f64(ti.abs(state.node_disp[i_n][2])) >= WAVE_FRONT_FRACTION * peak:
+            x = ti.cast(model.node_ref[i_n] + state.node_disp[i_n], ti.f64)
+            dx = x[0] - shot_xy[k][0]
+            dy = x[1] - shot_xy[k][1]
+            ti.atomic_max(out[plies + k], ti.sqrt(dx * dx + dy * dy))
+
+
 @ti.kernel
 def solid_resultants(model: ti.template(), state: ti.template()):
     """Centre of mass (m), velocity at t^n (m/s) and contact force (N) of an elastic projectile,

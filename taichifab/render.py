@@ -258,6 +258,10 @@ def write_images(out_dir: str | Path, result) -> list[Path]:
         images.append(yarn_damage_map(result, out / "yarn_damage_zoom.png", zoom_mm=reach))
     if result.final.get("profiles"):
         images.append(profile_plot(result, out / "profiles.png"))
+    if "wave_front/ply_1/radius_m" in result.history:
+        from .render_plies import write_ply_plots
+
+        images += write_ply_plots(out, result)
     return images
 
 

@@ -21,13 +21,15 @@ plan = build
 
 
 def run(loaded: LoadedScene, arch: str | None = None, progress: bool = True,
-        threads: int | None = None, setup: BuiltScene | None = None, on_frame=None) -> RunResult:
+        threads: int | None = None, setup: BuiltScene | None = None, on_frame=None, view=None) -> RunResult:
     """Run a validated scene; ``arch`` overrides solver.arch; ``threads`` caps the CPU threads;
     ``setup`` is :func:`build`'s result when the caller already has it; ``on_frame(frame)``
-    is called with a runloop.recorder.Frame output.frames times over the run (and at the end)."""
+    is called with a runloop.recorder.Frame output.frames times over the run (and at the end);
+    ``view``: a render3d.RunView that draws from the run's fields (its finish(result) after)."""
     scene = loaded.scene
     built = setup or build(scene)
     sim = finalize(built, arch or scene.solver.arch, threads=threads)
     from .runloop.runner import Runner
 
-    return Runner(sim.model, sim.state, built, scene, sim.arch, sim.surface, on_frame).run(loaded, progress=progress)
+    return Runner(sim.model, sim.state, built, scene, sim.arch, sim.surface, on_frame, view).run(
+        loaded, progress=progress)

@@ -22,7 +22,13 @@ def test_run_writes_the_result_contract(tmp_path, capsys):
     assert status == 0
     line = capsys.readouterr().out
     assert "residual" in line and "m/s" in line
-    assert sorted(p.name for p in out.iterdir()) == ["back_face.png", "displacement.png", "final.vtu", "history.png", "result.h5"]
+    from taichifab.render3d import vulkan_problem
+
+    views = (["damage_first_last.png"] if vulkan_problem() else  # the plan view stands in without Vulkan
+             ["damage_3d.png", "damage_3d_deflection.png", "damage_3d_stress.png", "damage_first_last.png"])
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["back_face.png", "displacement.png", "final.vtu", "history.png", "result.h5", "energy_per_ply.png",
+         "deflection_per_ply.png", "wave_front.png"] + views)
     with h5py.File(out / "result.h5") as h5:
         a = h5.attrs
         for key in ("impact_velocity_m_s", "residual_velocity_m_s", "perforated", "config_yaml", "config_hash",

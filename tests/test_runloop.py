@@ -16,7 +16,7 @@ def _sample(t, plies=2, **over):
                   hourglass_J=np.full(parts, 0.5), momentum_kg_m_s=np.ones((parts, 3)) * t, contact_J=0.0,
                   friction_J=0.0, eroded_J=0.0, external_work_J=0.0, total_J=1.0, balance_error=0.0,
                   max_node_deflection_m=0.0, impact_displacement_m=np.full(plies, t), blocking_nodes=3,
-                  ahead_per_ply=np.zeros(plies, dtype=np.int64))
+                  ahead_per_ply=np.zeros(plies, dtype=np.int64), wave_front_m=np.full(plies, 1e-3 * t))
     values.update(over)
     return values
 
@@ -33,6 +33,7 @@ def test_history_is_typed_and_keeps_the_result_names():
     assert h["contact_nodes"].dtype == np.int32 and h["projectile_contacts"].dtype == np.int32
     assert h["energy/initial_J"].tolist() == [1.0] * 3
     assert "impact_point/ply_2/displacement_m" in h and len(dict(h.items())) == len(h)
+    assert h["wave_front/ply_2/radius_m"].tolist() == [0.0, 1e-3, 2e-3]
     h.append(**_sample(3.0))  # the mapping follows the samples
     assert h["time_s"].tolist() == [0.0, 1.0, 2.0, 3.0]
     with pytest.raises(ValueError):

@@ -60,7 +60,7 @@ class LoadedScene:
 
 
 OFF_BY_DEFAULT = {"target": {"mesh_file": None, "parts": None},
-                  "output": {"d3plot": False, "xdmf": False,
+                  "output": {"d3plot": False, "xdmf": False, "image_size": [1600, 1000],
                              "damage": {"pull_out_pitch_fraction": 0.5, "slip_pitch_fraction": 0.25}}}
 """Keys added after stores were written, by block, with their default (the feature off, or the
 default thresholds): left out of the physics hash while at it, so adding them kept every stored

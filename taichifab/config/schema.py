@@ -397,6 +397,17 @@ class Output(Strict):
                              "(e.g. 50)")
         return self
 
+    image_size: tuple[int, int] = Field(
+        default=(1600, 1000), description="width and height of the 3-D damage views (damage_3d*.png, "
+                                          "damage_first_last.png), px, each 200-8000")
+
+    @field_validator("image_size")
+    @classmethod
+    def _image_size_in_range(cls, v):
+        if not all(200 <= int(x) <= 8000 for x in v):
+            raise ValueError(f"each of width and height must be 200-8000 px, got {list(v)}")
+        return v
+
     damage: DamageThresholds = Field(
         default_factory=DamageThresholds,
         description="thresholds of the damage mechanisms of each yarn (result.h5 /damage/ply_k, the summary's "

@@ -47,6 +47,8 @@ class History(Mapping):
     impact_displacement_m: out-of-plane displacement of the shot-line node of each ply, (plies,), m
     blocking_nodes: live fabric nodes in the projectile's way (attached ones once erosion began)
     ahead_per_ply: load-path nodes of each ply ahead of the nose, (plies,) (outcome.Clearance)
+    wave_front_m: the transverse wave front of each ply, its distance from the shot line, (plies,),
+        m (probes.wave_front_probe; 0 before the ply deflects)
     """
 
     ply_count: int
@@ -74,6 +76,7 @@ class History(Mapping):
     impact_displacement_m: list = field(default_factory=list)
     blocking_nodes: list = field(default_factory=list)
     ahead_per_ply: list = field(default_factory=list)
+    wave_front_m: list = field(default_factory=list)
     _cache: tuple = field(default=(-1, None), init=False, repr=False, compare=False)  # (samples, datasets)
 
     @classmethod
@@ -122,11 +125,13 @@ class History(Mapping):
         }
         ke, ie, hg = self.array("kinetic_J"), self.array("internal_J"), self.array("hourglass_J")
         momentum, disp = self.array("momentum_kg_m_s"), self.array("impact_displacement_m")
+        front = self.array("wave_front_m").reshape(self.sample_count, -1)
         for k in range(self.ply_count):
             out[f"energy/ply_{k + 1}/kinetic_J"] = ke[:, k]
             out[f"energy/ply_{k + 1}/internal_J"] = ie[:, k]
             out[f"energy/ply_{k + 1}/hourglass_J"] = hg[:, k]
             out[f"impact_point/ply_{k + 1}/displacement_m"] = disp[:, k]
+            out[f"wave_front/ply_{k + 1}/radius_m"] = front[:, k]
             out[f"momentum/ply_{k + 1}_kg_m_s"] = momentum[:, k]
         p = self.projectile_part
         out["energy/projectile/kinetic_J"] = ke[:, p]
@@ -181,6 +186,10 @@ class Recorder:
         self.layout = SampleLayout(model.ply_count, max(1, model.part_count))  # State's part fields: >= 1
         self._scalars = ti.field(ti.f64, shape=self.layout.size)
         self._probe = ti.field(ti.f64, shape=2 + 2 * model.ply_count)
+        self._front = ti.field(ti.f64, shape=max(2, 2 * model.ply_count))
+        self._shot_xy = ti.Vector.field(2, ti.f64, shape=max(1, model.ply_count))
+        if model.ply_count:
+            backend.load(self._shot_xy, model.mesh.node_position[np.asarray(model.impact_node), :2])
         self._impact_node = ti.field(ti.i32, shape=max(1, model.ply_count))
         if model.ply_count:
             backend.load(self._impact_node, np.asarray(model.impact_node, dtype=np.int32))
@@ -216,7 +225,7 @@ class Recorder:
             external_work_J=external_j, contact_nodes=int(v[lay.contact_nodes]),
             projectile_contacts=int(v[lay.projectile_contacts]), max_overlap_ratio=float(v[lay.overlap]),
             blocking_nodes=blocking,
-            ahead_per_ply=ahead, max_node_deflection_m=deflection,
+            ahead_per_ply=ahead, max_node_deflection_m=deflection, wave_front_m=self._wave_front(),
             impact_displacement_m=v[lay.impact].copy(), time_step_s=float(v[lay.time_step]), total_J=total,
             balance_error=(total - e0 - external_j) / e0 if e0 > 0 else 0.0)
 
@@ -240,6 +249,16 @@ class Recorder:
         in_way = p[2:2 + plies].astype(np.int64)
         ahead = p[2 + plies:2 + 2 * plies].astype(np.int64)
         return float(p[1]), (int(in_way.sum()) if eroded_j > 0.0 else candidates), ahead
+
+    def _wave_front(self) -> np.ndarray:
+        """(plies,) the transverse wave front of each ply, m (probes.wave_front_probe)."""
+        from ..probes import wave_front_probe
+
+        plies = self.model.ply_count
+        if not plies:
+            return np.zeros(0)
+        wave_front_probe(self.model, self.state, self.model.features.has_erosion, plies, self._shot_xy, self._front)
+        return self._front.to_numpy()[plies:2 * plies].copy()
 
     def _refresh_connectivity(self) -> None:
         """The clamp connectivity of the live elements (outcome.Clearance, host), to the device."""
@@ -380,16 +399,18 @@ class Frames:
     """Mesh frames for ``on_frame(frame: Frame)``: ``count`` frames evenly over [0, end_time_s)
     at most one a sample, and one at the end."""
 
-    def __init__(self, model, state, on_frame, count: int, end_time_s: float):
+    def __init__(self, model, state, on_frame, count: int, end_time_s: float, always: bool = False):
         self.model, self.state, self.on_frame = model, state, on_frame
-        count = count if on_frame is not None else 0
+        count = count if on_frame is not None or always else 0
         self.pending = [end_time_s * k / count for k in range(count)] if count else []
 
-    def observe(self, t: float) -> None:
-        """Send the next frame if it is due by time t, s."""
+    def observe(self, t: float) -> bool:
+        """Send the next frame if it is due by time t, s; True when one was."""
         if self.pending and t >= self.pending[0]:
             self.pending.pop(0)
             self._send(t)
+            return True
+        return False
 
     def finish(self, t: float) -> None:
         """The frame at the end time t, s (whenever there is an on_frame)."""
@@ -397,6 +418,8 @@ class Frames:
             self._send(t)
 
     def _send(self, t: float) -> None:
+        if self.on_frame is None:  # frames kept for the 3-D view only (Runner)
+            return
         n = self.model.fabric_node_count
         disp = self.state.node_disp.to_numpy().astype(np.float64)
         measure = self.state.quad_measure.to_numpy() if self.state.quad_measure is not None else None

@@ -16,10 +16,11 @@ class Runner:
 
     model, state: built from setup (a build.BuiltScene) and scene (config.schema.Scene); arch:
     the Taichi arch used (for the summary); surface: the contact.surface.SurfaceContact, if any;
-    on_frame(frame): called with each recorder.Frame (see recorder.Frames).
+    on_frame(frame): called with each recorder.Frame (see recorder.Frames); view: a
+    render3d.RunView, attached to the fields and asked for a picture at each frame.
     """
 
-    def __init__(self, model, state, setup, scene, arch: str, surface=None, on_frame=None):
+    def __init__(self, model, state, setup, scene, arch: str, surface=None, on_frame=None, view=None):
         from ..integrator import Integrator
 
         self.model, self.state, self.setup, self.scene, self.arch = model, state, setup, scene, arch
@@ -32,7 +33,11 @@ class Runner:
         self.recorder = Recorder(model, state, setup.projectile, 0.5 * setup.projectile.mass * float(np.dot(v0, v0)))
         self.peak = PeakDeflection(model, state)
         self.profiles = Profiles(model, state, [t * 1e-6 for t in scene.output.profile_times_us])
-        self.frames = Frames(model, state, on_frame, scene.output.frames, sv.end_time)
+        self.view = view
+        if view is not None:
+            view.attach(model, state)
+        self.frames = Frames(model, state, on_frame, scene.output.frames, sv.end_time,
+                             always=view is not None and view.animate)
         self.tracker = OutcomeTracker()
         self.shot_direction = np.asarray(v0, dtype=float) / max(float(np.linalg.norm(v0)), 1e-300)
         self.damage = DamageWatch(model, state, _footprints(model, setup), _thresholds(scene), self.shot_direction)
@@ -45,6 +50,8 @@ class Runner:
         """Run to the end time (or the decision, with solver.early_stop); the RunResult of ``loaded``."""
         stepped = self.stepper.run(self._at_output, progress)
         self.frames.finish(float(self.state.time[None]))
+        if self.view is not None:
+            self.view.capture(float(self.state.time[None]))
         if not stepped.stopped_early:
             h = self.history
             self.tracker.finish(h.time_s[-1], *self._outcome_inputs())
@@ -57,7 +64,8 @@ class Runner:
         self.guard.check(t, h.total_J[-1], h.position_m[-1], h.balance_error[-1])
         self.peak.observe(h)
         self.profiles.observe(t)
-        self.frames.observe(t)
+        if self.frames.observe(t) and self.view is not None:
+            self.view.capture(t)
         self.damage.observe(h)
         if not self.setup.solver.early_stop:
             return False
