@@ -92,6 +92,7 @@ class FieldView:
             self.solid_nodes = ti.field(ti.i32, shape=tri.size)
             self.solid_nodes.from_numpy(tri.ravel().astype(np.int32))
             self.solid_vertices = ti.Vector.field(3, ti.f32, shape=tri.size)
+            self.solid_normals = ti.Vector.field(3, ti.f32, shape=tri.size)
         elif getattr(m, "projectile_shape", None) is not None:
             shape = m.projectile_shape
             self.projectile_kind = "sphere" if shape.kind.name == "SPHERE" else "cylinder"
@@ -102,6 +103,7 @@ class FieldView:
                 self.cylinder_local = ti.Vector.field(3, ti.f32, shape=len(local))
                 self.cylinder_local.from_numpy(local.astype(np.float32))
                 self.solid_vertices = ti.Vector.field(3, ti.f32, shape=len(local))
+                self.solid_normals = ti.Vector.field(3, ti.f32, shape=len(local))
 
     def fill(self, origin_m: np.ndarray, with_projectile: bool = True) -> None:
         """Positions (mm, about origin_m) and colours (from quad_colour) from the fields."""
@@ -188,9 +190,20 @@ def _kernels():
 
     @ti.kernel
     def fill_solid(model: ti.template(), state: ti.template(), view: ti.template(), origin: ti.types.vector(3, ti.f32)):
-        for i in range(view.solid_nodes.shape[0]):
-            n = view.solid_nodes[i]
-            view.solid_vertices[i] = (ti.cast(model.node_ref[n] + state.node_disp[n], ti.f32) - origin) * 1e3
+        for t in range(view.solid_nodes.shape[0] // 3):
+            for c in ti.static(range(3)):
+                n = view.solid_nodes[3 * t + c]
+                view.solid_vertices[3 * t + c] = (ti.cast(model.node_ref[n] + state.node_disp[n], ti.f32) - origin) * 1e3
+        for t in range(view.solid_nodes.shape[0] // 3):
+            flat_normal(view, t)
+
+    @ti.func
+    def flat_normal(view: ti.template(), t):
+        a, b, c = view.solid_vertices[3 * t], view.solid_vertices[3 * t + 1], view.solid_vertices[3 * t + 2]
+        n = (b - a).cross(c - a)
+        n = n / ti.max(n.norm(), 1e-30)
+        for k in ti.static(range(3)):
+            view.solid_normals[3 * t + k] = n
 
     @ti.kernel
     def fill_centre(state: ti.template(), view: ti.template(), origin: ti.types.vector(3, ti.f32)):
@@ -200,6 +213,8 @@ def _kernels():
     def fill_cylinder(view: ti.template()):
         for i in range(view.cylinder_local.shape[0]):
             view.solid_vertices[i] = view.centre[0] + view.cylinder_local[i] * 1e3
+        for t in range(view.cylinder_local.shape[0] // 3):
+            flat_normal(view, t)
 
     @ti.kernel
     def principal_stress_gpa(model: ti.template(), state: ti.template(), quads: ti.template(), view: ti.template()):
@@ -318,7 +333,7 @@ class Renderer:
                                 two_sided=True, index_offset=offset, index_count=count)
         if projectile:
             if v.projectile_kind in ("mesh", "cylinder"):
-                self.scene.mesh(v.solid_vertices, color=PROJECTILE_COLOUR, two_sided=True)
+                self.scene.mesh(v.solid_vertices, normals=v.solid_normals, color=PROJECTILE_COLOUR, two_sided=True)
             elif v.projectile_kind == "sphere":
                 self.scene.particles(v.centre, radius=v.sphere_radius * 1e3, color=PROJECTILE_COLOUR)
         self.canvas.set_background_color((1.0, 1.0, 1.0))

@@ -183,8 +183,8 @@ def write_animation(out: Path, frames: list, result) -> list[Path]:
     except ImportError:
         return written
     mp4, tmp = out / "animation_3d.mp4", out / ".animation_3d.partial.mp4"
-    imageio.mimsave(tmp, [f[: f.shape[0] // 2 * 2, : f.shape[1] // 2 * 2] for f in captioned], fps=8,
-                    format="FFMPEG")
+    imageio.mimsave(tmp, [f[: f.shape[0] // 16 * 16, : f.shape[1] // 16 * 16] for f in captioned], fps=8,
+                    format="FFMPEG")  # H.264 wants sides divisible by its 16 px macro blocks
     os.replace(tmp, mp4)
     written.append(mp4)
     return written

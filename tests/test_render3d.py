@@ -117,3 +117,27 @@ def test_without_vulkan_the_run_notes_it_and_the_plan_view_stands_in(tmp_path, m
     images = view.finish(result)
     assert [p.name for p in images] == ["damage_first_last.png"] and images[0].is_file()
     assert len(view.notes) == 1 and "TAICHIFAB_NO_VULKAN" in view.notes[0]
+
+
+def test_the_animation_is_a_gif_and_an_mp4_with_every_frame(tmp_path):
+    """render3d_figures.write_animation on synthetic frames: the GIF, and the MP4 with
+    imageio-ffmpeg (the video extra; the test extra brings it), sides cut to 16 px blocks."""
+    import types
+
+    import imageio.v2 as imageio
+
+    from taichifab.render3d_figures import write_animation
+
+    pytest.importorskip("imageio_ffmpeg")
+    frames = [(k * 1e-6, np.full((500, 800, 3), 40 * k, np.uint8)) for k in range(5)]
+    scene = types.SimpleNamespace(name="synthetic", target=types.SimpleNamespace(
+        plies=2, fabric=types.SimpleNamespace(name="S706")))
+    result = types.SimpleNamespace(summary=dict(impact_velocity_m_s=300.0, residual_velocity_m_s=120.0,
+                                                outcome="perforated", projectile="FSP .22"),
+                                   loaded=types.SimpleNamespace(scene=scene))
+    gif, mp4 = write_animation(tmp_path, frames, result)
+    assert len(imageio.mimread(gif)) == 5
+    reader = imageio.get_reader(mp4)
+    assert reader.count_frames() == 5
+    width, height = reader.get_meta_data()["size"]
+    assert width % 16 == 0 and height % 16 == 0 and width >= 384

@@ -245,3 +245,14 @@ def test_a_dask_address_without_a_scheduler_is_a_clear_error(tmp_path, monkeypat
     monkeypatch.setattr(dask_executor, "DaskExecutor", refuse)
     with pytest.raises(factory.ExecutorError, match=r"--dask tcp://127.0.0.1:1: cannot reach a Dask scheduler"):
         factory.make_executor(RunStore(tmp_path), dask="tcp://127.0.0.1:1")
+
+
+def test_the_study_report_takes_the_3d_first_last_panels_before_the_plan_view(tmp_path):
+    from taichifab.studies.study import damage_images
+
+    plan, panels = tmp_path / "yarn_damage.png", tmp_path / "damage_first_last.png"
+    plan.write_bytes(b"png")
+    assert damage_images([str(plan)]) == dict(first_ply=str(plan), last_ply=str(plan))
+    panels.write_bytes(b"png")
+    assert damage_images([str(plan), str(panels)])["first_ply"] == str(panels)
+    assert damage_images([str(tmp_path / "missing.png")]) == {}

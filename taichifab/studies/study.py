@@ -164,16 +164,18 @@ def fit_band(fit, search, points: int = 60) -> dict:
     return dict(v_i_m_s=v.tolist(), lo_m_s=np.asarray(lo).tolist(), hi_m_s=np.asarray(hi).tolist())
 
 
-DAMAGE_IMAGE = "yarn_damage.png"
-"""The run image that shows the first and the last ply's yarn damage in one picture (render.py)."""
+DAMAGE_IMAGES = ("damage_first_last.png", "yarn_damage.png")
+"""The run images that show the first and the last ply's damage in one picture, in order of
+preference: render3d's mechanism-coloured panels, else render.py's plan view of the yarns."""
 
 
 def damage_images(images: list[str]) -> dict:
-    """{first_ply, last_ply} image paths of a run (the same picture for both: render.py draws the
-    two plies in one); {} when the run has none (membrane plies draw no yarn damage)."""
-    for path in images or []:
-        if Path(path).name == DAMAGE_IMAGE and Path(path).is_file():
-            return dict(first_ply=str(path), last_ply=str(path))
+    """{first_ply, last_ply} image paths of a run (the same picture for both: it draws the two
+    plies in one); {} when the run has none."""
+    present = {Path(p).name: str(p) for p in images or [] if Path(p).is_file()}
+    for name in DAMAGE_IMAGES:
+        if name in present:
+            return dict(first_ply=present[name], last_ply=present[name])
     return {}
 
 
