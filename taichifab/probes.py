@@ -57,23 +57,25 @@ WAVE_FRONT_FLOOR_M = 1.0e-6
 
 
 @ti.kernel
-def wave_front_probe(model: ti.template(), state: ti.template(), erosion: ti.template(), plies: ti.i32,
-                     shot_xy: ti.template(), out: ti.template()):
+def wave_front_probe(model: ti.template(), state: ti.template(), erosion: ti.template(), attached: ti.template(),
+                     plies: ti.i32, shot_xy: ti.template(), out: ti.template()):
     """The transverse wave front of each ply: out[k] = the largest |u_z| of ply k's live free nodes,
     m; out[plies + k] = the largest in-plane distance, in the current (laboratory) positions, from
     ply k's shot-line node's reference position (shot_xy, m) of a node deflected by at least
-    WAVE_FRONT_FRACTION of that (0 below WAVE_FRONT_FLOOR_M), m: what a high-speed camera sees."""
+    WAVE_FRONT_FRACTION of that (0 below WAVE_FRONT_FLOOR_M), m: what a high-speed camera sees.
+    Only nodes still attached to the clamp count (``attached``, i8, as fabric_probe's): a broken
+    yarn's flying piece is not the wave."""
     for k in range(2 * plies):
         out[k] = 0.0
     for i_n in range(model.fabric_node_count):
-        live = model.node_boundary[i_n] != BoundaryKind.FIXED
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED and attached[i_n] != 0
         if ti.static(erosion):
             live = live and state.node_alive[i_n] != 0
         if live:
             ti.atomic_max(out[model.node_ply[i_n]], ti.f64(ti.abs(state.node_disp[i_n][2])))
     for i_n in range(model.fabric_node_count):
         k = model.node_ply[i_n]
-        live = model.node_boundary[i_n] != BoundaryKind.FIXED
+        live = model.node_boundary[i_n] != BoundaryKind.FIXED and attached[i_n] != 0
         if ti.static(erosion):
             live = live and state.node_alive[i_n] != 0
         peak = out[k]

@@ -74,27 +74,27 @@ def energy_per_ply(result, path) -> Path:
 
 def deflection_per_ply(result, path) -> Path:
     """Each ply's shot-line deflection, mm, against time."""
-    h = result.history
-    t = h["time_s"] * 1e6
-    n = _plies(h)
-    fig = _figure(10, 5.2)
-    ax = fig.subplots()
-    colours = _ply_colours(n)
-    for k in range(n):
-        ax.plot(t, h[f"impact_point/ply_{k + 1}/displacement_m"] * 1e3, color=colours[k], lw=1.6, label=f"ply {k + 1}")
-    ax.set_xlabel("time (us)", fontsize=12)
-    ax.set_ylabel("out-of-plane displacement on the shot line (mm)", fontsize=12)
-    ax.legend(fontsize=9, ncol=2 if n < 6 else 3)
-    ax.grid(alpha=0.3)
-    ax.set_title(f"{_title(result)}\nimpact-point deflection per ply (frozen once the node's elements erode)",
-                 fontsize=11)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _line_per_ply(result, path, "impact_point/ply_{k}/displacement_m", lambda k, r: f"ply {k}",
+                         "out-of-plane displacement on the shot line (mm)",
+                         "impact-point deflection per ply (frozen once the node's elements erode)")
 
 
 def wave_front(result, path) -> Path:
-    """Each ply's transverse wave front, mm from the shot line, against time; the first ply's mean
-    front speed over the samples between 20 % and 80 % of its reach in the legend."""
+    """Each ply's transverse wave front, mm from the shot line, against time, with its mean front
+    speed (:func:`front_speed_m_s`) in the legend."""
+    def label(k, r_mm):
+        speed = front_speed_m_s(result.history["time_s"], r_mm * 1e-3)
+        return f"ply {k}" + (f" ({speed:.0f} m/s)" if np.isfinite(speed) else "")
+
+    return _line_per_ply(result, path, "wave_front/ply_{k}/radius_m", label,
+                         "transverse wave front, distance from the shot line (mm)",
+                         "transverse wave front per ply (deflection above 5 % of the ply's largest)",
+                         legend_title="ply (mean front speed)")
+
+
+def _line_per_ply(result, path, series: str, label, ylabel: str, subtitle: str, legend_title=None) -> Path:
+    """One line a ply of the history series ``series`` (its name with {k} for the ply, m, drawn in
+    mm) against time, us; label(k, values_mm) names each line."""
     h = result.history
     t = h["time_s"] * 1e6
     n = _plies(h)
@@ -102,16 +102,13 @@ def wave_front(result, path) -> Path:
     ax = fig.subplots()
     colours = _ply_colours(n)
     for k in range(n):
-        r = h[f"wave_front/ply_{k + 1}/radius_m"] * 1e3
-        speed = front_speed_m_s(h["time_s"], r * 1e-3)
-        label = f"ply {k + 1}" + (f" ({speed:.0f} m/s)" if np.isfinite(speed) else "")
-        ax.plot(t, r, color=colours[k], lw=1.6, label=label)
+        values = h[series.format(k=k + 1)] * 1e3
+        ax.plot(t, values, color=colours[k], lw=1.6, label=label(k + 1, values))
     ax.set_xlabel("time (us)", fontsize=12)
-    ax.set_ylabel("transverse wave front, distance from the shot line (mm)", fontsize=12)
-    ax.legend(fontsize=9, ncol=2 if n < 6 else 3, title="ply (mean front speed)")
+    ax.set_ylabel(ylabel, fontsize=12)
+    ax.legend(fontsize=9, ncol=2 if n < 6 else 3, title=legend_title)
     ax.grid(alpha=0.3)
-    ax.set_title(f"{_title(result)}\ntransverse wave front per ply (deflection above 5 % of the ply's largest)",
-                 fontsize=11)
+    ax.set_title(f"{_title(result)}\n{subtitle}", fontsize=11)
     fig.tight_layout()
     return _save(fig, path)
 

@@ -28,11 +28,13 @@ def test_the_wave_front_of_a_struck_yarn_moves_at_smiths_kink_speed():
     model, state, integ = _prescribed_model(mesh, yarn, "cpu", "f64")
     shot = ti.Vector.field(2, ti.f64, shape=1)
     out = ti.field(ti.f64, shape=2)
+    attached = ti.field(ti.i8, shape=len(mesh.node_position))
+    attached.fill(1)
     fronts = []
     for t_probe in (0.2 * length / yarn.wave_speed, 0.45 * length / yarn.wave_speed):
         while float(state.time[None]) < t_probe:
             integ.step()
-        wave_front_probe(model, state, False, 1, shot, out)
+        wave_front_probe(model, state, False, attached, 1, shot, out)
         fronts.append((float(state.time[None]), out.to_numpy()[1]))
         assert out.to_numpy()[0] == pytest.approx(velocity * fronts[-1][0], rel=0.02)  # the centre's deflection
     (t1, r1), (t2, r2) = fronts

@@ -257,7 +257,8 @@ class Recorder:
         plies = self.model.ply_count
         if not plies:
             return np.zeros(0)
-        wave_front_probe(self.model, self.state, self.model.features.has_erosion, plies, self._shot_xy, self._front)
+        wave_front_probe(self.model, self.state, self.model.features.has_erosion, self._attached, plies, self._shot_xy,
+                         self._front)
         return self._front.to_numpy()[plies:2 * plies].copy()
 
     def _refresh_connectivity(self) -> None:
