@@ -278,7 +278,7 @@ def classify(topo: DamageTopology, mesh, displacement: np.ndarray, quad_alive: n
     m, radius m)}, the projectile's footprint on each ply (None: no yarn is primary);
     thresholds: :class:`Thresholds` (None: the defaults).
     """
-    from .geometry.weave import broken_yarns
+    from .geometry.weave import broken_yarns_of_ply
 
     th = thresholds or Thresholds()
     alive = np.asarray(quad_alive, dtype=bool)
@@ -289,8 +289,7 @@ def classify(topo: DamageTopology, mesh, displacement: np.ndarray, quad_alive: n
     for k, ply in topo.plies.items():
         yarns, n = ply.yarns, len(ply.yarns)
         ids = np.array([y.id for y in yarns], dtype=np.int32)
-        in_ply = np.flatnonzero(mesh.quad_ply == k)
-        cut = set(broken_yarns(_subset(mesh, in_ply), alive[in_ply]).tolist())
+        cut = set(broken_yarns_of_ply(mesh, alive, k).tolist())
         broken = np.array([y.id in cut for y in yarns])
         station = np.array([_first_cut_station(mesh, y, alive) if b else -1 for y, b in zip(yarns, broken)],
                            dtype=np.int32)
@@ -312,13 +311,6 @@ def classify(topo: DamageTopology, mesh, displacement: np.ndarray, quad_alive: n
         out[k] = PlyDamage(k, ids, label, broken, pulled, slipped, damaged, station, slip, draw_in, peak, eroded,
                            primary, ply.pitch)
     return out
-
-
-def _subset(mesh, quads: np.ndarray):
-    from types import SimpleNamespace
-
-    return SimpleNamespace(quad_yarn=mesh.quad_yarn[quads], quad_station=mesh.quad_station[quads],
-                           quad_across=mesh.quad_across[quads])
 
 
 def _first_cut_station(mesh, yarn: Yarn, alive: np.ndarray) -> int:

@@ -28,9 +28,10 @@ def _figure(width_px: int, height_px: int):
     return fig
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig, path: Path, dpi: int = 100) -> Path:
+    """Write a figure atomically: a temporary name beside path, then os.replace."""
     tmp = path.with_name(f".{path.stem}.partial.png")
-    fig.savefig(tmp, dpi=100)
+    fig.savefig(tmp, dpi=dpi)
     os.replace(tmp, path)
     return path
 

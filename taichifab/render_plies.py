@@ -17,22 +17,15 @@ import numpy as np
 
 
 def _figure(width_in: float, height_in: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from .render3d_figures import _figure as figure_px
 
-    fig = Figure(figsize=(width_in, height_in))
-    FigureCanvasAgg(fig)
-    return fig
+    return figure_px(width_in * 100.0, height_in * 100.0)
 
 
 def _save(fig, path: Path) -> Path:
-    import os
+    from .render3d_figures import _save as save
 
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.partial.png")
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, path)
-    return path
+    return save(fig, Path(path), dpi=120)
 
 
 def _title(result) -> str:

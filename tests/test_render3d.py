@@ -141,3 +141,33 @@ def test_the_animation_is_a_gif_and_an_mp4_with_every_frame(tmp_path):
     assert reader.count_frames() == 5
     width, height = reader.get_meta_data()["size"]
     assert width % 16 == 0 and height % 16 == 0 and width >= 384
+
+
+def test_the_stress_fringe_reads_the_principal_stress_the_solver_erodes_on():
+    """The default macro ply under a uniform in-plane strain (1 % along x, 0.4 % along y, a
+    shear): the fringe kernel's maximum principal stress at each element centre equals the
+    failure measure the element kernel itself computed (max_principal, every Gauss point alike
+    under a uniform strain), in GPa. No window needed: the fringe is a kernel."""
+    from collections import Counter
+
+    from taichifab import render3d
+    from taichifab.build import build, finalize
+
+    built = build(load_config(None).scene)
+    sim = finalize(built, "cpu")
+    m, s = sim.model, sim.state
+    x = m.node_ref_np
+    u = np.zeros_like(x)
+    u[:, 0] = 0.010 * x[:, 0] + 0.003 * x[:, 1]
+    u[:, 1] = 0.004 * x[:, 1]
+    s.node_disp.from_numpy(u.astype(s.node_disp.to_numpy().dtype))
+    m.quads.forces(m, s, m.features, 0, Counter())
+    solver = s.quad_measure.to_numpy()[:m.quad_count] * 1e-9
+    view = render3d.FieldView.__new__(render3d.FieldView)  # the fringe's fields only
+    from taichifab.backend import ti
+
+    view.quad_value = ti.field(ti.f32, shape=m.quad_count)
+    render3d.principal_stress_gpa(m, s, m.quads, view)
+    fringe = view.quad_value.to_numpy()
+    assert built.material.failure == "max_principal" and solver.max() > 0.05  # tens of MPa at least
+    np.testing.assert_allclose(fringe, solver, rtol=2e-4)

@@ -254,6 +254,16 @@ def broken_yarns(mesh: FabricMesh, quad_alive: np.ndarray) -> np.ndarray:
     return np.unique(keys[counts >= n_across, 0]).astype(np.int32)
 
 
+def broken_yarns_of_ply(mesh: FabricMesh, quad_alive: np.ndarray, ply: int) -> np.ndarray:
+    """:func:`broken_yarns` over the quads of one ply of a stack (yarn ids count within a ply)."""
+    from types import SimpleNamespace
+
+    keep = mesh.quad_ply == ply
+    sub = SimpleNamespace(quad_yarn=mesh.quad_yarn[keep], quad_station=mesh.quad_station[keep],
+                          quad_across=mesh.quad_across[keep])
+    return broken_yarns(sub, np.asarray(quad_alive)[keep])
+
+
 def areal_density(weave: Weave, density: float) -> float:
     """Mass per area of a generated weave, kg/m^2: each direction's yarn mass over the area
     its yarns cover (length x count x span), summed over warp and weft.

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -228,13 +227,9 @@ def broken_yarns_per_ply(mesh, quad_alive: np.ndarray, plies: int) -> list:
     eroded at some station; yarn ids count within a ply); an empty list for a model without yarns."""
     if mesh.quad_yarn is None:
         return []
-    from ..geometry.weave import broken_yarns
+    from ..geometry.weave import broken_yarns_of_ply
 
-    out = []
-    for k in range(plies):
-        in_ply = mesh.quad_ply == k
-        out.append(broken_yarns(_select_quads(mesh, in_ply), quad_alive[in_ply]))
-    return out
+    return [broken_yarns_of_ply(mesh, quad_alive, k) for k in range(plies)]
 
 
 def on_intact_yarn(mesh, quad_alive: np.ndarray, node_count: int) -> np.ndarray:
@@ -249,9 +244,3 @@ def on_intact_yarn(mesh, quad_alive: np.ndarray, node_count: int) -> np.ndarray:
     out = np.zeros(node_count, dtype=bool)
     out[mesh.quad_conn[intact].ravel()] = True
     return out
-
-
-def _select_quads(mesh, keep: np.ndarray):
-    """The yarn bookkeeping of a subset of quads (enough for weave.broken_yarns)."""
-    return SimpleNamespace(quad_yarn=mesh.quad_yarn[keep], quad_station=mesh.quad_station[keep],
-                           quad_across=mesh.quad_across[keep])
