@@ -128,6 +128,44 @@ def test_velocity_cells_run_their_list_once_each(tmp_path):
                                                          read_csv(tmp_path / "out" / "limits.csv"))
 
 
+class BatchRecordingExecutor(FakeExecutor):
+    """Records the size of each batch it is handed; fails the run at ``fail_m_s`` on ``fail_plies``."""
+
+    def __init__(self, folder, workers=2, fail=None):
+        super().__init__(folder, workers)
+        self.batches, self.fail = [], fail
+
+    def run(self, requests):
+        requests = list(requests)
+        self.batches.append(len(requests))
+        for r, summary in super().run([r for r in requests if (r.velocity_m_s, true_v_bl(r)) != self.fail]):
+            yield r, summary
+        if any((r.velocity_m_s, true_v_bl(r)) == self.fail for r in requests):
+            raise RuntimeError("the run at 120 m/s failed (exit 1)")
+
+
+def test_the_velocity_lists_of_all_cells_go_to_the_workers_as_one_batch(tmp_path):
+    # a seed-like axis of one-velocity cells: run one cell at a time, the second worker would idle
+    spec, cells = study(tmp_path, {"kind": "velocities", "velocities_m_s": [120]}, plies=(1, 2, 3, 4))
+    ex = BatchRecordingExecutor(tmp_path / "out", workers=2)
+    result = run_study(spec, cells, ex, tmp_path / "out")
+    assert ex.batches == [4] and result.runs == result.executed == 4
+    runs = read_csv(tmp_path / "out" / "study.csv")
+    assert [(r["cell"], r["perforated"]) for r in runs] == [
+        ("plies=1", "true"), ("plies=2", "false"), ("plies=3", "false"), ("plies=4", "false")]
+
+
+def test_a_failed_run_of_the_batch_raises_after_the_cells_before_it_are_reported(tmp_path):
+    spec, cells = study(tmp_path, {"kind": "velocities", "velocities_m_s": [80, 120]}, plies=(1, 2, 3))
+    ex = BatchRecordingExecutor(tmp_path / "out", fail=(120.0, 140.0))  # 120 m/s on 2 plies fails
+    with pytest.raises(RuntimeError, match="120 m/s failed"):
+        run_study(spec, cells, ex, tmp_path / "out")
+    assert [r["cell"] for r in read_csv(tmp_path / "out" / "study.csv")] == ["plies=1", "plies=1"]
+    again = BatchRecordingExecutor(tmp_path / "out")  # fixed and started again: only the failed run runs
+    run_study(spec, cells, again, tmp_path / "out")
+    assert [(r.velocity_m_s, true_v_bl(r)) for r in again.executed] == [(120.0, 140.0)]
+
+
 def test_a_cell_without_a_bracket_is_reported_and_the_others_still_run(tmp_path):
     spec, cells = study(tmp_path, {"kind": "limit", "tol_m_s": 5, "residual_points": 0}, plies=(NEVER, 1))
     result = run_study(spec, cells, FakeExecutor(tmp_path / "out"), tmp_path / "out")

@@ -15,8 +15,10 @@ Per cell, by its ``compute``:
   ``shot``, and the probit V50 with its interval; v50.json, v50.csv and v50.png in the cell's
   folder.
 
-Cells run one after the other; a search round uses all the executor's workers, a velocity list
-all of its runs at once. Every run goes through the store, so a study killed at any point
+The velocity lists of every ``velocities`` cell go to the executor first, as ONE batch, so a
+study of many small cells (a seed axis of one velocity each, say) keeps every worker busy; then
+the cells are reported one after the other, the searches and campaigns running in turn, each
+round using all the executor's workers. Every run goes through the store, so a study killed at any point
 (SIGKILL included) and started again reads every finished run back instead of running it: the
 searches are deterministic in their outcomes, so they ask again for the same velocities.
 """
@@ -68,11 +70,15 @@ def run_study(spec: StudySpec, cells: list[Cell], executor, out: str | Path, arc
     start = time.perf_counter()
     progress.start(spec.name, cells, executor.workers)
     try:
+        listed, batch_error = run_velocity_lists(cells, tracked, arch, progress)
         for n, cell in enumerate(cells):
             tracked.cell = n
             progress.cell_started(n)
             try:
-                done = run_cell(cell, tracked, cell_folder(out, n, cell), arch)
+                if cell.compute.kind == "velocities":
+                    done = listed_cell(cell, listed, batch_error, arch)
+                else:
+                    done = run_cell(cell, tracked, cell_folder(out, n, cell), arch)
             except SearchError as exc:
                 result.failures.append((cell.label, str(exc)))
                 done = CellResult.of(cell, [dict(s, role="bracket") for s in tracked.seen(n)])
@@ -101,6 +107,38 @@ def run_cell(cell: Cell, executor, folder: Path, arch: str | None) -> CellResult
     return limit_cell(cell, executor, folder, arch)
 
 
+def run_velocity_lists(cells: list[Cell], tracked: "TrackingExecutor", arch: str | None,
+                       progress) -> tuple[dict[RunRequest, dict], Exception | None]:
+    """Every ``velocities`` cell's runs through ``tracked`` in one batch (each run recorded for
+    every cell that lists it): ({request: summary} of the runs that finished, the RuntimeError
+    that stopped the batch or None). A failed run does not raise here: the cells before the first
+    cell it leaves incomplete are still reported, then :func:`listed_cell` raises it."""
+    owners: dict[RunRequest, list[int]] = {}
+    for n, cell in enumerate(cells):
+        if cell.compute.kind == "velocities":
+            for v in cell.velocities_m_s:
+                owners.setdefault(cell.request(v, arch=arch), []).append(n)
+    for n in sorted({n for cells_of in owners.values() for n in cells_of}):
+        progress.cell_started(n)
+    got: dict[RunRequest, dict] = {}
+    try:
+        for request, summary in tracked.run(list(owners), owners=owners):
+            got[request] = summary
+    except RuntimeError as exc:
+        return got, exc
+    return got, None
+
+
+def listed_cell(cell: Cell, got: dict[RunRequest, dict], batch_error: Exception | None,
+                arch: str | None) -> CellResult:
+    """A ``velocities`` cell's result from the batch's runs (:func:`run_velocity_lists`); the
+    batch's error when one of the cell's runs did not finish."""
+    requests = [cell.request(v, arch=arch) for v in cell.velocities_m_s]
+    if any(r not in got for r in requests):
+        raise batch_error or RuntimeError(f"cell {cell.label}: a run of its velocity list is missing")
+    return CellResult.of(cell, [dict(got[r], role="list") for r in requests])
+
+
 def v50_cell(cell: Cell, executor, folder: Path, arch: str | None) -> CellResult:
     """The cell's V50 campaign (v50_limit.py; its files in the cell's folder): a run row per shot
     (role 'shot', with its strength seed) and a limit row with V50, its interval, V10 and V90."""
@@ -124,9 +162,8 @@ def v50_cell(cell: Cell, executor, folder: Path, arch: str | None) -> CellResult
 
 def velocity_cell(cell: Cell, executor, arch: str | None) -> CellResult:
     """The cell's velocity list, one batch through the executor, without images."""
-    requests = [cell.request(v, arch=arch) for v in cell.velocities_m_s]
-    got = dict(executor.run(requests))
-    return CellResult.of(cell, [dict(got[r], role="list") for r in requests])
+    got = dict(executor.run([cell.request(v, arch=arch) for v in cell.velocities_m_s]))
+    return listed_cell(cell, got, None, arch)
 
 
 def limit_cell(cell: Cell, executor, folder: Path, arch: str | None) -> CellResult:
@@ -226,24 +263,29 @@ class TrackingExecutor:
         self._seen: dict[int, dict[float, dict]] = {}
         self.runs = self.executed = 0
 
-    def run(self, requests):
+    def run(self, requests, owners: dict[RunRequest, list[int]] | None = None):
+        """The inner executor's (request, summary) pairs, each recorded for the current cell, or
+        for the cells ``owners`` names for it (a batch of several cells' runs)."""
         requests = list(requests)
         stored = {r for r in requests if self.store is not None and self.store.get(r) is not None}
         for request, summary in self.inner.run(requests):
-            self._record(request, summary, request in stored)
+            cells = owners.get(request, [self.cell]) if owners else [self.cell]
+            for n, cell in enumerate(cells):
+                self._record(cell, request, summary, request in stored, counted=n == 0)
             yield request, summary
 
-    def _record(self, request: RunRequest, summary: dict, from_store: bool) -> None:
+    def _record(self, cell: int, request: RunRequest, summary: dict, from_store: bool, counted: bool = True) -> None:
         """A velocity met again is the longer run of one that ended undecided
         (ballistic_limit.UNDECIDED_EXTENSIONS): it supersedes the earlier one, here and in the
-        progress display, and is counted as executed when it ran, not as another run."""
-        runs = self._seen.setdefault(self.cell, {})
+        progress display, and is counted as executed when it ran, not as another run. A run two
+        cells share is counted once (``counted`` False for the second)."""
+        runs = self._seen.setdefault(cell, {})
         key = shot_key(request)
-        if key not in runs:
+        if key not in runs and counted:
             self.runs += 1
         runs[key] = summary
-        self.executed += not from_store
-        self.progress.run_done(self.cell, RunOutcome.from_summary(summary), from_store)
+        self.executed += counted and not from_store
+        self.progress.run_done(cell, RunOutcome.from_summary(summary), from_store or not counted)
 
     def seen(self, cell: int) -> list[dict]:
         """The summaries of the runs the cell has had so far."""
