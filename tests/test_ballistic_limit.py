@@ -102,17 +102,37 @@ def test_energies_come_from_the_summary_then_result_h5_then_none(tmp_path):
     assert per_ply is None and np.isnan(eroded) and np.isnan(friction)
 
 
+class StoreFirst(FakeExecutor):
+    """What every executor does (RunStore.partition): stored runs are read, not run again."""
+
+    def run(self, requests):
+        stored, to_run = self.store.partition(requests)
+        yield from stored
+        yield from super().run([group[0] for group in to_run.values()])
+
+
+def test_a_search_reads_the_scenes_runs_already_in_its_store(tmp_path):
+    first = StoreFirst(tmp_path, workers=2)
+    ballistic_limit(None, ["target.plies=2"], first, tol_m_s=2.0, residual_points=None, bracket=[90.0, 130.0],
+                    progress=False, n_boot=50)
+    ballistic_limit(None, ["target.plies=3"], first, tol_m_s=50.0, residual_points=None, bracket=[60.0, 99.0],
+                    progress=False, n_boot=50)  # another scene in the same store: not this search's runs
+    again = StoreFirst(tmp_path, workers=2)
+    # a bracket below the limit, as a user restarting a search by hand might give: it must not expand
+    rep = ballistic_limit(None, ["target.plies=2"], again, tol_m_s=2.0, residual_points=None, bracket=[70.0, 80.0],
+                          progress=False, n_boot=50)
+    assert not again.requests and rep.search.rounds[0].kind == "stored" and len(rep.search.rounds) == 1
+    assert rep.search.converged and rep.search.v0_m_s <= V_BL < rep.search.v100_m_s
+    assert {o.velocity_m_s for o in rep.search.outcomes}.isdisjoint({60.0, 99.0})  # the 3-ply runs
+    rows = list(csv.DictReader(open(tmp_path / "limit.csv")))
+    assert {r["kind"] for r in rows} == {"stored"}
+
+
 def test_a_store_kept_without_result_files_still_reports(tmp_path):
     ex = FakeExecutor(tmp_path)
     ballistic_limit(None, ["target.plies=2"], ex, tol_m_s=2.0, residual_points=3, progress=False, n_boot=50)
     for h5 in (tmp_path / "runs").glob("*/result.h5"):  # as a store copied with its summaries only
         h5.unlink()
-
-    class StoreFirst(FakeExecutor):  # what every executor does (RunStore.partition): stored runs are not rerun
-        def run(self, requests):
-            stored, to_run = self.store.partition(requests)
-            yield from stored
-            yield from super().run([group[0] for group in to_run.values()])
 
     again = StoreFirst(tmp_path)
     rep = ballistic_limit(None, ["target.plies=2"], again, tol_m_s=2.0, residual_points=3, progress=False, n_boot=50)

@@ -101,3 +101,38 @@ def test_the_cunniff_guess_lands_near_the_single_ply_transition():
     assert 83 < guess_limit_m_s(scene) < 100  # stopped at 83, perforated at 100 m/s (the shipped sweep)
     plies = load_config(shipped_config("yu_single_ply.yaml"), ["target.plies=4"]).scene
     assert guess_limit_m_s(plies) == pytest.approx(2 * guess_limit_m_s(scene))  # sqrt of the areal density
+
+
+def known(v_bl, *velocities):
+    """Outcomes of runs already made at ``velocities`` on the ideal target."""
+    return threshold(v_bl)(list(velocities))
+
+
+def test_known_runs_that_bracket_the_limit_replace_a_first_round_outside_it():
+    calls = []  # the lesson of the 2-ply search: --bracket 167,172 below a stored stop at 175 expanded to 387
+    s = search_limit(threshold(176.0, calls), workers=2, tol_m_s=5.0, bracket=[167, 172], known=known(176.0, 175, 177.5))
+    assert calls == [[175.0, 177.5]] and [r.kind for r in s.rounds] == ["stored"]
+    assert s.converged and (s.v0_m_s, s.v100_m_s) == (175.0, 177.5)
+    calls.clear()  # without a bracket, the guess round is replaced the same way
+    s = search_limit(threshold(123.4, calls), workers=2, tol_m_s=2.0, guess_m_s=300.0, known=known(123.4, 110, 130))
+    assert calls[0] == [110.0, 130.0] and set(r.kind for r in s.rounds[1:]) == {"section"} and s.converged
+
+
+def test_given_velocities_inside_the_known_bracket_are_still_run():
+    calls = []
+    s = search_limit(threshold(176.0, calls), workers=2, tol_m_s=1.0, bracket=[172, 176.5], known=known(176.0, 175, 180))
+    assert calls[:2] == [[175.0, 180.0], [176.5]] and s.converged and s.v0_m_s <= 176.0 < s.v100_m_s
+
+
+def test_a_search_started_again_with_the_same_arguments_replays_itself():
+    calls = []
+    first = search_limit(threshold(123.4), workers=2, tol_m_s=2.0, bracket=[100, 200], residual_factors=(1.2,))
+    again = search_limit(threshold(123.4, calls), workers=2, tol_m_s=2.0, bracket=[100, 200], residual_factors=(1.2,),
+                         known=first.outcomes)
+    assert [(r.kind, r.velocities_m_s) for r in again.rounds] == [(r.kind, r.velocities_m_s) for r in first.rounds]
+
+
+def test_known_runs_close_the_bracket_instead_of_an_expansion():
+    calls = []
+    s = search_limit(threshold(123.4, calls), workers=2, tol_m_s=2.0, bracket=[60, 70], known=known(123.4, 140))
+    assert calls[:2] == [[60.0, 70.0], [140.0]] and s.rounds[1].kind == "stored" and s.converged

@@ -74,15 +74,39 @@ def ballistic_limit(config: str | None, overrides: Sequence[str], executor, tol_
     display = RoundPrinter(loaded.scene.name, tol_m_s) if progress else None
     if display is not None and guess is not None:
         display.say(f"first guess {guess:.0f} m/s (Cunniff scaling), {executor.workers} run(s) a round")
+    known = stored_outcomes(config, overrides, arch, getattr(executor, "store", None))
     search = search_limit(_evaluator(config, overrides, arch, executor), workers=executor.workers,
                           tol_m_s=tol_m_s, bracket=bracket, guess_m_s=guess, residual=residual,
-                          residual_factors=factors, on_round=display.round if display else None)
+                          residual_factors=factors, on_round=display.round if display else None, known=known)
     fit, note = _fit(search, fit_a, n_boot, seed)
     report = _assemble(loaded.scene.name, config, overrides, arch, search, fit, note, guess)
     report.wall_time_s = time.perf_counter() - start
     folder = Path(out) if out is not None else Path(executor.store.folder)
     write_limit_files(report, folder)
     return report
+
+
+def stored_outcomes(config, overrides, arch, store) -> list[RunOutcome]:
+    """The outcomes of this scene's runs (``config`` with ``overrides``, on ``arch``) already
+    complete in ``store`` (None: none), one per velocity: the search reads them when they spare
+    runs (limit.py, step 0). A run that ended undecided counts through its longer runs
+    (:func:`extended_request`, as the evaluator asks for them; undecided after them all: not
+    perforated, as the evaluator counts it), and not at all while one of them is missing."""
+    if store is None:
+        return []
+    out = []
+    for v in store.velocities():
+        request = RunRequest(config, tuple(overrides), float(v), arch=arch)
+        summary = store.get(request)
+        for _ in range(UNDECIDED_EXTENSIONS):
+            if summary is None or summary.get("outcome") != "in_contact_at_end":
+                break
+            request = extended_request(request)
+            summary = store.get(request)
+        if summary is not None:
+            out.append(RunOutcome(float(v), float(summary["residual_velocity_m_s"]), bool(summary["perforated"]),
+                                  dict(summary)))
+    return out
 
 
 def _residual_args(points) -> tuple[list[float] | None, tuple[float, ...] | None]:

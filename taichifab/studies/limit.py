@@ -3,6 +3,13 @@
 ``evaluate(velocities_m_s) -> list[RunOutcome]`` runs (or reads) one run per velocity; the search
 never starts a process itself, so it is tested with synthetic outcomes (tests/test_limit_search.py).
 
+0. **Runs already made.** ``known`` outcomes (the scene's runs the store already holds) are read
+   into the search, as a round of kind 'stored' (free: the store answers), when they spare runs:
+   instead of a first round that would run velocities outside the bracket they already make
+   (a search restarted with a bracket the earlier runs passed: only the given velocities inside
+   their bracket are run), and instead of an expansion round when they close the bracket. A first
+   round whose velocities are all known is simply run again from the store: a search started
+   again with the same arguments replays itself, round for round.
 1. **Bracket.** Evaluate the given velocities, or, with none, ``k`` velocities spread
    geometrically over [guess / r, guess * r] (one velocity, the guess, when k = 1); r =
    ``expand_factor``. While every outcome is stopped, evaluate k velocities above the highest,
@@ -46,7 +53,7 @@ class SearchError(RuntimeError):
 
 @dataclass
 class Round:
-    """One round of the search: ``kind`` 'bracket', 'expand', 'section' or 'residual'; the
+    """One round of the search: ``kind`` 'stored', 'bracket', 'expand', 'section' or 'residual'; the
     velocities evaluated (m/s) and the bracket after it (V0, V100 in m/s, None until found)."""
 
     kind: str
@@ -140,13 +147,15 @@ def search_limit(evaluate: Callable[[list[float]], list[RunOutcome]], workers: i
                  bracket: Sequence[float] | None = None, guess_m_s: float | None = None,
                  residual: Sequence[float] | None = None, residual_factors: Sequence[float] | None = None,
                  expand_factor: float = 1.5, max_expansions: int = 8, max_rounds: int = 60,
-                 on_round: Callable[[Round, int], None] | None = None) -> LimitSearch:
+                 on_round: Callable[[Round, int], None] | None = None,
+                 known: Sequence[RunOutcome] = ()) -> LimitSearch:
     """Find V0 and V100 to within ``tol_m_s`` (m/s); the steps are in the module docstring.
 
     ``workers`` k velocities per round; ``bracket`` velocities of the first round (m/s), else
     ``guess_m_s`` places it; ``residual`` velocities (m/s) or ``residual_factors`` (multiples of
     V100) evaluated after the bracket closes (neither: no residual round); ``on_round(round,
-    runs_so_far)`` is called after each round (progress displays)."""
+    runs_so_far)`` is called after each round (progress displays); ``known`` the outcomes of
+    runs already made (step 0)."""
     k = int(workers)
     if k < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
@@ -171,8 +180,12 @@ def search_limit(evaluate: Callable[[list[float]], list[RunOutcome]], workers: i
 
     first = sorted({round(float(v), VELOCITY_DIGITS) for v in bracket}) if bracket else \
         initial_velocities(float(guess_m_s), k, expand_factor)
-    do_round("bracket", first)
-    _expand(state, do_round, k, expand_factor, max_expansions)
+    stored, first = first_round(first, list(known))
+    if stored:
+        do_round("stored", stored)
+    if first:
+        do_round("bracket", first)
+    _expand(state, do_round, k, expand_factor, max_expansions, list(known))
     _section(state, do_round, k, max_rounds)
     _mark(state)
     if residual or residual_factors:
@@ -186,11 +199,30 @@ def search_limit(evaluate: Callable[[list[float]], list[RunOutcome]], workers: i
     return state
 
 
-def _expand(state: LimitSearch, do_round, k: int, factor: float, max_expansions: int) -> None:
-    """Expand geometrically until one stop and one perforation are known, or fail clearly."""
+def first_round(velocities: list[float], known: list[RunOutcome]) -> tuple[list[float], list[float]]:
+    """(known velocities to read first, velocities to run first), step 0: ``velocities`` as they
+    are when every one is known (a replay) or the known runs make no bracket; else every known
+    velocity, then only those of ``velocities`` strictly inside the known bracket (V0, V100)."""
+    speeds = sorted({round(o.velocity_m_s, VELOCITY_DIGITS) for o in known})
+    v0, v100 = bracket_of(known)
+    if set(velocities) <= set(speeds) or v0 is None or v100 is None:
+        return [], velocities
+    lo, hi = sorted((v0, v100))
+    return speeds, [v for v in velocities if lo < v < hi and v not in speeds]
+
+
+def _expand(state: LimitSearch, do_round, k: int, factor: float, max_expansions: int,
+            known: list[RunOutcome]) -> None:
+    """Expand geometrically until one stop and one perforation are known, or fail clearly; read
+    the ``known`` runs not read yet instead, when with them the bracket closes (step 0)."""
     for _ in range(max_expansions):
         if state.v0_m_s is not None and state.v100_m_s is not None:
             return
+        done = {round(o.velocity_m_s, VELOCITY_DIGITS) for o in state.outcomes}
+        unread = sorted({round(o.velocity_m_s, VELOCITY_DIGITS) for o in known} - done)
+        if unread and None not in bracket_of(state.outcomes + list(known)):
+            do_round("stored", unread)
+            continue
         todo = expansion_velocities(state.outcomes, k, factor)
         if not todo:
             break

@@ -75,6 +75,22 @@ class RunStore:
         summary["images"] = [str(folder / Path(p).name) for p in summary.get("images") or []]
         return summary
 
+    def velocities(self) -> list[float]:
+        """The impact velocities (m/s, sorted, distinct) of every complete run of this version in
+        the store, whatever its scene: the candidates
+        :func:`~taichifab.studies.ballistic_limit.stored_outcomes` checks against one scene's key."""
+        from .. import __version__
+
+        found = set()
+        for marker in sorted(self.runs.glob(f"*/{MARKER}")):
+            try:
+                record = json.loads(marker.read_text())
+                if record.get("taichifab_version") == __version__:
+                    found.add(float(record["request"]["velocity_m_s"]))
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+        return sorted(found)
+
     def clear(self, request: RunRequest) -> Path:
         """Empty the folder of an incomplete run (or one of another version) before it is run
         again; returns the folder."""

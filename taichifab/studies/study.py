@@ -34,7 +34,7 @@ from .api import RunOutcome, RunRequest
 from .report import CellResult, write_report
 from .spec import Cell, StudySpec
 
-SEARCH_ROLES = {"bracket": "bracket", "expand": "bracket", "section": "bracket", "residual": "residual"}
+SEARCH_ROLES = {"stored": "bracket", "bracket": "bracket", "expand": "bracket", "section": "bracket", "residual": "residual"}
 """Run role in study.csv for each kind of search round (limit.py)."""
 
 
