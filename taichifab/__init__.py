@@ -3,7 +3,7 @@
 Importing the package does not import or initialise Taichi; :func:`run` does, on first use.
 """
 
-__version__ = "0.2.0.dev1"
+from ._version import __version__  # noqa: F401  (pyproject.toml carries the same)
 
 from .config import load_config  # noqa: E402,F401
 

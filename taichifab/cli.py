@@ -13,7 +13,8 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import TaichifabError
+from .errors import ConfigError, TaichifabError
+from .runloop.checkpoint import CHECKPOINT_NAME
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -32,6 +33,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--check", action="store_true", help="evaluate the scene's checks: block (exit 1 on a failure)")
     run.add_argument("--threads", type=_positive_int, default=None, metavar="N",
                      help="CPU threads of the run (default: all cores; ignored on cuda)")
+    run.add_argument("--checkpoint-min", type=_positive_float, default=None, metavar="M",
+                     help="write OUT/checkpoint.h5 every M minutes of wall time and go on from it when it "
+                          "holds this run's state (a run killed and started again resumes; a single run only)")
 
     lim = sub.add_parser("limit", help="find a scene's ballistic limit (V0, V100, Recht-Ipson V_bl)")
     lim.add_argument("config", nargs="?", help="scene YAML file (none: the embedded default scene)")
@@ -123,6 +127,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     try:
@@ -167,6 +181,9 @@ def _run(args) -> int:
     loaded = load_config(args.config, args.overrides)
     out = io.prepare_out_dir(args.out or Path("out") / loaded.scene.name)
     if loaded.scene.projectile.velocities_m_s:
+        if args.checkpoint_min:
+            raise ConfigError([("--checkpoint-min", "applies to a single run; this scene has projectile.velocities_m_s "
+                                                   "(set it to null and give projectile.velocity_m_s)")])
         return _run_list(args, loaded, out)
     setup = build(loaded.scene)  # scene-level checks before Taichi starts
     want_images = loaded.scene.output.images and not args.no_images
@@ -198,8 +215,10 @@ def _run(args) -> int:
         from .render3d import RunView
 
         view = RunView(out, tuple(output.image_size), animate=bool(output.frames))
+    checkpoint = out / CHECKPOINT_NAME if args.checkpoint_min else None
     result = simulator.run(loaded, arch=args.arch, progress=not args.quiet, threads=args.threads, setup=setup,
-                           on_frame=on_frame, view=view)
+                           on_frame=on_frame, view=view, checkpoint=checkpoint,
+                           checkpoint_every_s=args.checkpoint_min * 60.0 if args.checkpoint_min else None)
     images = []
     if view is not None:  # from the run's fields, before anything else starts Taichi again
         images = view.finish(result)
@@ -211,6 +230,8 @@ def _run(args) -> int:
         images = render.write_images(out, result) + images
         if frames:
             images.append(render.animation(result, frames, out / "animation.gif"))
+    if checkpoint is not None:  # the result is complete: the checkpoint has done its work
+        checkpoint.unlink(missing_ok=True)
     if args.json:
         print(json.dumps(dict(result.summary, result=str(path), images=[str(i) for i in images],
                               series=[str(p) for p in written], notes=result.notes)))

@@ -46,16 +46,51 @@ class Runner:
     def history(self):
         return self.recorder.history
 
-    def run(self, loaded, progress: bool = True) -> results.RunResult:
-        """Run to the end time (or the decision, with solver.early_stop); the RunResult of ``loaded``."""
-        stepped = self.stepper.run(self._at_output, progress)
+    def run(self, loaded, progress: bool = True, checkpoint: str | None = None,
+            checkpoint_every_s: float | None = None) -> results.RunResult:
+        """Run to the end time (or the decision, with solver.early_stop); the RunResult of ``loaded``.
+
+        ``checkpoint``: a file (runloop.checkpoint) the run goes on from when it holds this run's
+        state, and writes every ``checkpoint_every_s`` of wall time (None: neither)."""
+        resume, write, notes = None, None, []
+        if checkpoint is not None:
+            resume, write, notes = self._checkpointing(loaded, checkpoint)
+        stepped = self.stepper.run(self._at_output, progress, resume=resume, checkpoint=write,
+                                   checkpoint_every_s=checkpoint_every_s)
         self.frames.finish(float(self.state.time[None]))
         if self.view is not None:
             self.view.capture(float(self.state.time[None]))
         if not stepped.stopped_early:
             h = self.history
             self.tracker.finish(h.time_s[-1], *self._outcome_inputs())
-        return self._result(loaded, stepped.wall_time_s)
+        result = self._result(loaded, stepped.wall_time_s)
+        result.notes.extend(notes)
+        return result
+
+    def _checkpointing(self, loaded, path: str):
+        """(resume, write, notes) for Stepper.run from the checkpoint file ``path``: resume from it
+        when it holds this run's state; write it from now on. A run with output.frames keeps its
+        frames in memory (the series writers), so it is neither resumed nor checkpointed."""
+        from pathlib import Path
+
+        from . import checkpoint as cp
+
+        if self.scene.output.frames:
+            return None, None, ["checkpoints are off: output.frames keeps the frames in memory, a restart would lose them"]
+        ident = cp.identity(self, loaded.physics_hash)
+        resume, notes = None, []
+        if Path(path).is_file():
+            try:
+                got = cp.read_checkpoint(path, self, ident)
+                resume = (got["next_output_s"], got["wall_s"])
+                notes.append(f"resumed from the checkpoint at {got['time_s'] * 1e6:.3f} us (step {got['step']})")
+            except (cp.CheckpointMismatch, OSError, KeyError, ValueError) as exc:
+                notes.append(f"checkpoint {path} not used: {exc}")
+
+        def write(next_output_s: float, wall_s: float) -> None:
+            cp.write_checkpoint(path, self, ident, next_output_s, wall_s)
+
+        return resume, write, notes
 
     def _at_output(self, t: float) -> bool:
         """One output sample at time t, s; True once the outcome is decided (and early stop is on)."""

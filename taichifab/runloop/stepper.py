@@ -37,13 +37,20 @@ class Stepper:
         self.end_time_s = end_time_s
         self.output_interval_s = output_interval_s
 
-    def run(self, at_output: Callable[[float], bool], progress: bool = True) -> Stepped:
-        """Step until the end time or until ``at_output(t)`` (t: the sample time, s) returns True."""
-        next_out = 0.0
-        t = 0.0
+    def run(self, at_output: Callable[[float], bool], progress: bool = True, resume: tuple[float, float] | None = None,
+            checkpoint: Callable[[float, float], None] | None = None, checkpoint_every_s: float | None = None) -> Stepped:
+        """Step until the end time or until ``at_output(t)`` (t: the sample time, s) returns True.
+
+        ``resume`` (next output time, wall time so far; s) goes on from a restored state
+        (runloop.checkpoint); ``checkpoint(next_output_s, wall_s)`` is called after an output
+        sample once ``checkpoint_every_s`` of wall time passed since the last one (or the start)."""
+        next_out, wall_before = resume if resume is not None else (0.0, 0.0)
+        t = float(self.state.time[None]) if resume is not None else 0.0
         stopped = False
         started = wallclock.perf_counter()
+        last_checkpoint = started
         with Progress(progress, self.end_time_s) as bar:
+            bar.update(t, self.state.step[None])
             while t < self.end_time_s:
                 if t >= next_out - OUTPUT_TIME_TOLERANCE_S:
                     self.integrator.step(want_energy=True)
@@ -52,11 +59,15 @@ class Stepper:
                     bar.update(t, self.state.step[None])
                     if stopped:
                         break
+                    now = wallclock.perf_counter()
+                    if checkpoint is not None and checkpoint_every_s is not None and now - last_checkpoint >= checkpoint_every_s:
+                        checkpoint(next_out, wall_before + now - started)
+                        last_checkpoint = wallclock.perf_counter()
                 else:
                     self._batch(next_out - t)
                 t = float(self.state.time[None])
             self.integrator.sync()
-        return Stepped(wallclock.perf_counter() - started, stopped)
+        return Stepped(wall_before + wallclock.perf_counter() - started, stopped)
 
     def _batch(self, until_output: float) -> None:
         """Plain steps (no energies) stopping one step short of the next output, at least one;

@@ -41,17 +41,26 @@ def default_workers(cores: int | None = None) -> int:
     return max(1, (cores or cpu_count()) // 2)
 
 
+CHECKPOINT_MIN = 10.0
+"""Minutes of wall time between a run's checkpoints (``taichifab run --checkpoint-min``): a run
+of a search or study killed (a session's end, a lost cluster node) goes on from its last one
+when it is run again. A checkpoint of ``rabb_2ply`` at standard fidelity (222,355 nodes) is 64 MB
+at the start of the run and took 7.9 s to write and 13.4 s to read on the 2-core machine with two
+other runs on it (/tmp/ckbig.py of the session of 2026-12-22, 16:00): about 1 % of the ten
+minutes. Runs shorter than that never write one."""
+
+
 def run_command(request: RunRequest, out: str | os.PathLike, threads: int | None,
                 python: str | None = None) -> list[str]:
     """The ``python -m taichifab run`` command line of one request, writing into ``out``: ``[CONFIG]
-    --set ... --out OUT --json --quiet [--arch A] [--no-images] [--threads T]``. ``threads`` the
+    --set ... --out OUT --json --quiet --checkpoint-min M [--arch A] [--no-images] [--threads T]``. ``threads`` the
     run's CPU threads (None: Taichi's default, every core; ignored on cuda); ``python`` the
     interpreter (default: the one running this, on a Dask worker the worker's). The one command
     builder of every executor (the local pool and the Dask tasks)."""
     cmd = [python or sys.executable, "-m", "taichifab", "run"] + ([str(request.config)] if request.config else [])
     for item in request.run_overrides():
         cmd += ["--set", item]
-    cmd += ["--out", str(out), "--json", "--quiet"]
+    cmd += ["--out", str(out), "--json", "--quiet", "--checkpoint-min", f"{CHECKPOINT_MIN:g}"]
     if request.arch:
         cmd += ["--arch", request.arch]
     if not request.images:

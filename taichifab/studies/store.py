@@ -93,13 +93,22 @@ class RunStore:
 
     def clear(self, request: RunRequest) -> Path:
         """Empty the folder of an incomplete run (or one of another version) before it is run
-        again; returns the folder."""
+        again, all but its checkpoint (runloop.checkpoint: the run goes on from it when it holds
+        this run's state, and ignores it otherwise); returns the folder."""
+        from ..runloop.checkpoint import CHECKPOINT_NAME
+
         folder = self.path(request)
         if self.get(request) is not None:
             raise RuntimeError(f"refusing to clear the complete run {folder} (it has a valid {MARKER})")
         if folder.exists():
-            shutil.rmtree(folder)
-        folder.mkdir(parents=True)
+            for entry in folder.iterdir():
+                if entry.name == CHECKPOINT_NAME:
+                    continue
+                if entry.is_dir() and not entry.is_symlink():
+                    shutil.rmtree(entry)
+                else:
+                    entry.unlink()
+        folder.mkdir(parents=True, exist_ok=True)
         return folder
 
     def put(self, request: RunRequest, summary: dict) -> Path:
