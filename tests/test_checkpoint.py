@@ -89,6 +89,17 @@ def test_a_checkpoint_of_another_scene_is_not_used(straight, tmp_path):
     assert got["residual_velocity_m_s"] == expected["residual_velocity_m_s"] and got["steps"] == expected["steps"]
 
 
+@pytest.mark.slow
+def test_a_damaged_checkpoint_is_not_used(straight, tmp_path):
+    _, expected = straight
+    out = tmp_path / "damaged"
+    out.mkdir()
+    (out / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(range(256)) * 8)  # a truncated file
+    got = summary(subprocess.run(command(out, "--checkpoint-min", "60"), capture_output=True, text=True, cwd=ROOT))
+    assert any(n.startswith(f"checkpoint {out / 'checkpoint.h5'} not used") for n in got["notes"]), got["notes"]
+    assert got["residual_velocity_m_s"] == expected["residual_velocity_m_s"] and got["steps"] == expected["steps"]
+
+
 def test_the_store_keeps_a_checkpoint_when_it_clears_an_incomplete_run(tmp_path):
     from taichifab.studies.api import RunRequest
     from taichifab.studies.executor import run_command

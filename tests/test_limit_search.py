@@ -136,3 +136,20 @@ def test_known_runs_close_the_bracket_instead_of_an_expansion():
     calls = []
     s = search_limit(threshold(123.4, calls), workers=2, tol_m_s=2.0, bracket=[60, 70], known=known(123.4, 140))
     assert calls[:2] == [[60.0, 70.0], [140.0]] and s.rounds[1].kind == "stored" and s.converged
+
+
+@pytest.mark.parametrize("bracket", [[60, 70], [100, 200], [130, 300]])
+def test_a_search_that_expanded_replays_itself_from_its_runs(bracket):
+    first = search_limit(threshold(123.4), workers=2, tol_m_s=2.0, bracket=bracket, residual_factors=(1.2,))
+    assert any(r.kind == "expand" for r in first.rounds) or bracket == [100, 200]
+    calls = []
+    again = search_limit(threshold(123.4, calls), workers=2, tol_m_s=2.0, bracket=bracket, residual_factors=(1.2,),
+                         known=first.outcomes)
+    assert [(r.kind, r.velocities_m_s) for r in again.rounds] == [(r.kind, r.velocities_m_s) for r in first.rounds]
+
+
+def test_known_runs_with_a_zone_of_mixed_results_do_not_replace_the_first_round():
+    mixed = [RunOutcome(110.0, 5.0, True), RunOutcome(120.0, -3.0, False)]  # a perforation below a stop
+    calls = []
+    search_limit(threshold(123.4, calls), workers=2, tol_m_s=2.0, bracket=[60, 200], known=mixed)
+    assert calls[0] == [60.0, 200.0]

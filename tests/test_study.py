@@ -129,19 +129,23 @@ def test_velocity_cells_run_their_list_once_each(tmp_path):
 
 
 class BatchRecordingExecutor(FakeExecutor):
-    """Records the size of each batch it is handed; fails the run at ``fail_m_s`` on ``fail_plies``."""
+    """Records the size of each batch it is handed. With ``fail`` = (velocity, V_bl of its cell),
+    that run fails first and, as the local pool does, the runs still in flight are killed: the
+    batch yields nothing more."""
 
     def __init__(self, folder, workers=2, fail=None):
         super().__init__(folder, workers)
         self.batches, self.fail = [], fail
 
     def run(self, requests):
+        from taichifab.studies.api import RunFailed
+
         requests = list(requests)
         self.batches.append(len(requests))
-        for r, summary in super().run([r for r in requests if (r.velocity_m_s, true_v_bl(r)) != self.fail]):
-            yield r, summary
-        if any((r.velocity_m_s, true_v_bl(r)) == self.fail for r in requests):
-            raise RuntimeError("the run at 120 m/s failed (exit 1)")
+        failing = [r for r in requests if (r.velocity_m_s, true_v_bl(r)) == self.fail]
+        if failing:
+            raise RunFailed(f"the run at {failing[0].velocity_m_s:g} m/s failed (exit 1)", failing[0])
+        yield from super().run(requests)
 
 
 def test_the_velocity_lists_of_all_cells_go_to_the_workers_as_one_batch(tmp_path):
@@ -157,13 +161,26 @@ def test_the_velocity_lists_of_all_cells_go_to_the_workers_as_one_batch(tmp_path
 
 def test_a_failed_run_of_the_batch_raises_after_the_cells_before_it_are_reported(tmp_path):
     spec, cells = study(tmp_path, {"kind": "velocities", "velocities_m_s": [80, 120]}, plies=(1, 2, 3))
-    ex = BatchRecordingExecutor(tmp_path / "out", fail=(120.0, 140.0))  # 120 m/s on 2 plies fails
+    ex = BatchRecordingExecutor(tmp_path / "out", fail=(120.0, 140.0))  # 120 m/s on 2 plies fails first
     with pytest.raises(RuntimeError, match="120 m/s failed"):
         run_study(spec, cells, ex, tmp_path / "out")
+    # the batch was cut short before any run finished; the first cell's runs were run again on their own
+    assert ex.batches == [6, 2]
     assert [r["cell"] for r in read_csv(tmp_path / "out" / "study.csv")] == ["plies=1", "plies=1"]
-    again = BatchRecordingExecutor(tmp_path / "out")  # fixed and started again: only the failed run runs
+    again = BatchRecordingExecutor(tmp_path / "out")  # fixed and started again: the first cell is not rerun
     run_study(spec, cells, again, tmp_path / "out")
-    assert [(r.velocity_m_s, true_v_bl(r)) for r in again.executed] == [(120.0, 140.0)]
+    assert sorted((r.velocity_m_s, true_v_bl(r)) for r in again.executed) == [
+        (80.0, 140.0), (80.0, 180.0), (120.0, 140.0), (120.0, 180.0)]
+
+
+def test_a_run_two_cells_share_is_counted_once(tmp_path):
+    spec = parse_study(dict(name="s", axes={"target.plies": [2, 2]}, compute={"kind": "velocities",
+                                                                               "velocities_m_s": [120]}),
+                       folder=tmp_path)
+    cells = expand(spec, ["output.images=false"])
+    result = run_study(spec, cells, BatchRecordingExecutor(tmp_path / "out"), tmp_path / "out")
+    assert result.runs == result.executed == 1
+    assert len(read_csv(tmp_path / "out" / "study.csv")) == 2
 
 
 def test_a_cell_without_a_bracket_is_reported_and_the_others_still_run(tmp_path):

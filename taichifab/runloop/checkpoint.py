@@ -12,13 +12,14 @@ What a checkpoint holds:
   outcome tracker, the damage watch, the launch counts, the next output time and the wall time
   so far) pickled, with every Taichi field and every object the fresh run builds again (the
   model, the state, the contact, the scene...) written as a reference, not a copy;
-- attributes: the scene's physics hash, the taichifab version, arch, precision, step, time.
+- attributes: the scene's physics hash, the taichifab version, a hash of the package's sources
+  (:func:`code_hash`), arch, precision, node count, step, time.
 
 A restart builds the run as usual, checks those attributes (another scene, version, arch or
 precision: the checkpoint is not used, and the run notes say so), loads the fields into the fresh
 ones and the host side in place of the fresh one, and the stepper goes on from the saved output
-time. The file is written to a temporary name and renamed, so a kill while it is written leaves
-the previous checkpoint. In the deterministic mode (``solver.deterministic``) a resumed run ends
+time. The file is written to a temporary name, synced to disk and renamed, so a kill or a crash
+while it is written leaves the previous checkpoint; a file that cannot be read is not used. In the deterministic mode (``solver.deterministic``) a resumed run ends
 bit for bit where the run without the interruption ends (tests/test_checkpoint.py); otherwise
 it is another run of the same scene, as two runs are (atomic sums in another order).
 """
@@ -142,15 +143,26 @@ def identity(runner, physics_hash: str) -> dict:
     from .._version import __version__
     from ..backend import current
 
-    return dict(physics_hash=physics_hash, taichifab_version=__version__, arch=runner.arch,
+    return dict(physics_hash=physics_hash, taichifab_version=__version__, code_hash=code_hash(), arch=runner.arch,
                 precision=str(current()[1]), node_count=int(runner.model.node_count))
+
+
+def code_hash() -> str:
+    """SHA-256 (16 hex digits) of the package's Python sources: a checkpoint resumes only with the
+    code that wrote it (the version string does not change with every commit)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    package = Path(__file__).resolve().parents[1]
+    for source in sorted(package.rglob("*.py")):
+        digest.update(str(source.relative_to(package)).encode())
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def write_checkpoint(path: str | Path, runner, ident: dict, next_output_s: float, wall_s: float) -> Path:
     """Write the run's state to ``path`` (atomically: a temporary file, then a rename); returns it.
     ``next_output_s`` the stepper's next output time, s; ``wall_s`` the run's wall time so far, s."""
-    import h5py
-
     path = Path(path)
     fields = fields_of(runner)
     field_paths = {id(f): p for p, f in fields.items()}
@@ -161,6 +173,19 @@ def write_checkpoint(path: str | Path, runner, ident: dict, next_output_s: float
     buf = _io.BytesIO()
     _HostPickler(buf, field_paths, rebuilt).dump(host)
     tmp = path.with_name(f".{path.name}.partial.{os.getpid()}")
+    try:
+        _write_file(tmp, runner, ident, fields, buf.getvalue())
+        with open(tmp, "rb") as fh:  # on disk before the rename: a crash leaves the old file or the new
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _write_file(tmp: Path, runner, ident: dict, fields: dict, host: bytes) -> None:
+    import h5py
+
     with h5py.File(tmp, "w") as h5:
         for key, value in ident.items():
             h5.attrs[key] = value
@@ -171,36 +196,39 @@ def write_checkpoint(path: str | Path, runner, ident: dict, next_output_s: float
             array = field.to_numpy()
             data = group.create_dataset(str(n), data=array, **_compression(array))
             data.attrs["path"] = field_path
-        h5.create_dataset("host", data=np.frombuffer(buf.getvalue(), dtype=np.uint8))
-    os.replace(tmp, path)
-    return path
+        h5.create_dataset("host", data=np.frombuffer(host, dtype=np.uint8))
 
 
 def read_checkpoint(path: str | Path, runner, ident: dict) -> dict:
     """Load the checkpoint at ``path`` into ``runner`` (fields and host side); returns
-    {next_output_s, wall_s, step, time_s}. Raises :class:`CheckpointMismatch` (nothing loaded)
-    when its identity or its fields differ from the run's."""
+    {next_output_s, wall_s, step, time_s}. Everything is read and checked before anything is
+    loaded, so a checkpoint that is not used (:class:`CheckpointMismatch` for another scene, code,
+    arch or precision; any error reading a damaged file) leaves the fresh run as it was."""
     import h5py
 
+    fields = fields_of(runner)
     with h5py.File(path, "r") as h5:
         for key, value in ident.items():
             stored = h5.attrs.get(key)
             stored = stored.decode() if isinstance(stored, bytes) else stored
             if stored is None or type(value)(stored) != value:
                 raise CheckpointMismatch(f"its {key} is {stored!r}, the run's {value!r}")
-        fields = fields_of(runner)
-        stored = {h5["fields"][n].attrs["path"]: h5["fields"][n] for n in h5["fields"]}
-        if set(stored) != set(fields):
-            raise CheckpointMismatch(f"its fields differ from the run's ({len(stored)} against {len(fields)})")
+        datasets = {h5["fields"][n].attrs["path"]: h5["fields"][n] for n in h5["fields"]}
+        if set(datasets) != set(fields):
+            raise CheckpointMismatch(f"its fields differ from the run's ({len(datasets)} against {len(fields)})")
+        arrays = {}
         for field_path, field in fields.items():
-            shape = numpy_shape(field)
-            if tuple(stored[field_path].shape) != shape:
-                raise CheckpointMismatch(f"field {field_path} has shape {stored[field_path].shape}, the run's {shape}")
-        for field_path, field in fields.items():
-            field.from_numpy(np.array(stored[field_path][()]))  # np.array: a 0-d dataset reads as a scalar
+            array = np.array(datasets[field_path][()])  # np.array: a 0-d dataset reads as a scalar
+            if array.shape != numpy_shape(field):
+                raise CheckpointMismatch(f"field {field_path} has shape {array.shape}, the run's {numpy_shape(field)}")
+            arrays[field_path] = array
         host_bytes = h5["host"][()].tobytes()
         step, time_s = int(h5.attrs["step"]), float(h5.attrs["time_s"])
     host = _HostUnpickler(_io.BytesIO(host_bytes), fields, rebuilt_objects(runner)).load()
+    if not all(name in host for name in HOST_PARTS + ("launch_counts", "next_output_s", "wall_s")):
+        raise CheckpointMismatch("its host record lacks parts of the run loop")
+    for field_path, field in fields.items():
+        field.from_numpy(arrays[field_path])
     for name in HOST_PARTS:
         setattr(runner, name, host[name])
     runner.integrator.launch_counts.clear()

@@ -84,11 +84,16 @@ class Runner:
                 got = cp.read_checkpoint(path, self, ident)
                 resume = (got["next_output_s"], got["wall_s"])
                 notes.append(f"resumed from the checkpoint at {got['time_s'] * 1e6:.3f} us (step {got['step']})")
-            except (cp.CheckpointMismatch, OSError, KeyError, ValueError) as exc:
+            except Exception as exc:  # another scene or code, or a damaged file: nothing was loaded
                 notes.append(f"checkpoint {path} not used: {exc}")
 
         def write(next_output_s: float, wall_s: float) -> None:
-            cp.write_checkpoint(path, self, ident, next_output_s, wall_s)
+            try:
+                cp.write_checkpoint(path, self, ident, next_output_s, wall_s)
+            except Exception as exc:  # a full disk must not end a run of hours: it goes on without
+                note = f"a checkpoint could not be written ({type(exc).__name__}: {exc}); the run went on"
+                if note not in notes:
+                    notes.append(note)
 
         return resume, write, notes
 

@@ -61,12 +61,28 @@ class RunOutcome:
                    bool(summary["perforated"]), dict(summary))
 
 
+class RunFailed(RuntimeError):
+    """A run that failed (its process exited with an error, or printed no summary, or its Dask task
+    was lost): the message names the velocity, the exit status and the last line of stderr;
+    ``request`` is the failed :class:`RunRequest`, so a caller can tell which of a batch failed."""
+
+    def __init__(self, message: str, request: "RunRequest | None" = None):
+        super().__init__(message)
+        self.request = request
+
+
+def same_run(a: RunRequest, b: RunRequest) -> bool:
+    """Whether two requests ask for the same run (their labels and images aside)."""
+    return (a.config, tuple(a.overrides), float(a.velocity_m_s), a.arch) == \
+        (b.config, tuple(b.overrides), float(b.velocity_m_s), b.arch)
+
+
 class Executor(Protocol):
     """Runs requests and yields each with its summary as it completes (any order).
 
     Implementations (local process pool, Dask) read a finished run from the run store instead of
     running it again, write each finished run to the store before yielding it, and raise
-    ``RuntimeError`` naming the velocity and the exit status when a run fails. ``workers`` is how
+    :class:`RunFailed` (a ``RuntimeError``) naming the velocity and the exit status when a run fails. ``workers`` is how
     many runs proceed at once (a search evaluates that many velocities per round)."""
 
     workers: int

@@ -89,13 +89,19 @@ def ballistic_limit(config: str | None, overrides: Sequence[str], executor, tol_
 def stored_outcomes(config, overrides, arch, store) -> list[RunOutcome]:
     """The outcomes of this scene's runs (``config`` with ``overrides``, on ``arch``) already
     complete in ``store`` (None: none), one per velocity: the search reads them when they spare
-    runs (limit.py, step 0). A run that ended undecided counts through its longer runs
-    (:func:`extended_request`, as the evaluator asks for them; undecided after them all: not
-    perforated, as the evaluator counts it), and not at all while one of them is missing."""
+    runs (limit.py, step 0). Only runs asked for as this search asks (the same config and
+    overrides in the marker's request, a velocity on the search's 0.01 m/s grid), checked against
+    the key. A run that ended undecided counts through its longer runs (:func:`extended_request`,
+    as the evaluator asks for them; undecided after them all: not perforated, as the evaluator
+    counts it), and not at all while one of them is missing."""
+    from .limit import VELOCITY_DIGITS
+
     if store is None:
         return []
     out = []
-    for v in store.velocities():
+    for v in store.velocities(RunRequest(config, tuple(overrides), 0.0, arch=arch)):
+        if round(v, VELOCITY_DIGITS) != v:
+            continue
         request = RunRequest(config, tuple(overrides), float(v), arch=arch)
         summary = store.get(request)
         for _ in range(UNDECIDED_EXTENSIONS):

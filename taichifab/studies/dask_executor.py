@@ -24,7 +24,7 @@ import subprocess
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from .api import RunRequest
+from .api import RunFailed, RunRequest
 from .executor import cpu_count, run_command, summary_of
 
 
@@ -44,10 +44,10 @@ def run_in_subprocess(request: RunRequest, out_dir: str, threads: int | None) ->
     return {"ok": False, "returncode": proc.returncode, "stderr_tail": err[-1] if err else ""}
 
 
-def run_error(request: RunRequest, returncode, detail: str) -> RuntimeError:
+def run_error(request: RunRequest, returncode, detail: str) -> RunFailed:
     """The error of a failed run: the velocity, the exit status and the last stderr line."""
     where = f" ({request.label})" if request.label else ""
-    return RuntimeError(f"the run at {request.velocity_m_s:g} m/s{where} failed (exit {returncode}): {detail}")
+    return RunFailed(f"the run at {request.velocity_m_s:g} m/s{where} failed (exit {returncode}): {detail}", request)
 
 
 class DaskExecutor:

@@ -20,7 +20,7 @@ import threading
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import Iterable, Iterator
 
-from .api import RunRequest
+from .api import RunFailed, RunRequest
 from .store import RunStore
 
 
@@ -84,7 +84,8 @@ def run_request(store: RunStore, request: RunRequest, threads: int | None = None
                 on_start=None) -> dict:
     """Run one request in its own process into its store folder, mark it complete, return its
     summary. ``on_start(popen)`` is called with the process once started (to kill it on an abort).
-    Raises RuntimeError naming the velocity, the exit status and the last line of stderr."""
+    Raises :class:`~taichifab.studies.api.RunFailed` naming the velocity, the exit status and the
+    last line of stderr."""
     folder = store.clear(request)
     proc = subprocess.Popen(run_command(request, folder, threads), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=_die_with_parent)
@@ -93,12 +94,12 @@ def run_request(store: RunStore, request: RunRequest, threads: int | None = None
     stdout, stderr = proc.communicate()
     if proc.returncode != 0:
         lines = stderr.strip().splitlines()
-        raise RuntimeError(f"the run at {float(request.velocity_m_s):g} m/s failed (exit {proc.returncode}): "
-                           f"{lines[-1] if lines else '(no message)'}; its folder: {folder}")
+        raise RunFailed(f"the run at {float(request.velocity_m_s):g} m/s failed (exit {proc.returncode}): "
+                        f"{lines[-1] if lines else '(no message)'}; its folder: {folder}", request)
     summary = summary_of(stdout)
     if summary is None:
-        raise RuntimeError(f"the run at {float(request.velocity_m_s):g} m/s printed no JSON summary; "
-                           f"its folder: {folder}")
+        raise RunFailed(f"the run at {float(request.velocity_m_s):g} m/s printed no JSON summary; "
+                        f"its folder: {folder}", request)
     store.put(request, summary)
     return store.get(request) or summary
 

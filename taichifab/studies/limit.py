@@ -7,9 +7,12 @@ never starts a process itself, so it is tested with synthetic outcomes (tests/te
    into the search, as a round of kind 'stored' (free: the store answers), when they spare runs:
    instead of a first round that would run velocities outside the bracket they already make
    (a search restarted with a bracket the earlier runs passed: only the given velocities inside
-   their bracket are run), and instead of an expansion round when they close the bracket. A first
-   round whose velocities are all known is simply run again from the store: a search started
-   again with the same arguments replays itself, round for round.
+   their bracket are run), and instead of an expansion round that would run new velocities when
+   with them the bracket closes. A round whose velocities are all known is run from the store as
+   it is, so a search started again with the arguments of a search that began without stored
+   runs replays itself, round for round. (One that began with a 'stored' round reads, started
+   again, every run stored since in that round: the same V0 and V100, fewer rounds.) Known runs
+   with a zone of mixed results (a perforation below a stop) are not used this way.
 1. **Bracket.** Evaluate the given velocities, or, with none, ``k`` velocities spread
    geometrically over [guess / r, guess * r] (one velocity, the guess, when k = 1); r =
    ``expand_factor``. While every outcome is stopped, evaluate k velocities above the highest,
@@ -201,14 +204,20 @@ def search_limit(evaluate: Callable[[list[float]], list[RunOutcome]], workers: i
 
 def first_round(velocities: list[float], known: list[RunOutcome]) -> tuple[list[float], list[float]]:
     """(known velocities to read first, velocities to run first), step 0: ``velocities`` as they
-    are when every one is known (a replay) or the known runs make no bracket; else every known
-    velocity, then only those of ``velocities`` strictly inside the known bracket (V0, V100)."""
+    are when every one is known (a replay) or the known runs make no monotone bracket; else every
+    known velocity, then only those of ``velocities`` strictly inside the known bracket (V0, V100)."""
     speeds = sorted({round(o.velocity_m_s, VELOCITY_DIGITS) for o in known})
-    v0, v100 = bracket_of(known)
-    if set(velocities) <= set(speeds) or v0 is None or v100 is None:
+    if set(velocities) <= set(speeds) or not _closes(known):
         return [], velocities
-    lo, hi = sorted((v0, v100))
-    return speeds, [v for v in velocities if lo < v < hi and v not in speeds]
+    v0, v100 = bracket_of(known)
+    return speeds, [v for v in velocities if v0 < v < v100 and v not in speeds]
+
+
+def _closes(outcomes: Sequence[RunOutcome]) -> bool:
+    """Whether ``outcomes`` make a bracket with the stop below the perforation (a zone of mixed
+    results is not a bracket the known runs may stand in for)."""
+    v0, v100 = bracket_of(outcomes)
+    return v0 is not None and v100 is not None and v0 < v100
 
 
 def _expand(state: LimitSearch, do_round, k: int, factor: float, max_expansions: int,
@@ -218,14 +227,15 @@ def _expand(state: LimitSearch, do_round, k: int, factor: float, max_expansions:
     for _ in range(max_expansions):
         if state.v0_m_s is not None and state.v100_m_s is not None:
             return
-        done = {round(o.velocity_m_s, VELOCITY_DIGITS) for o in state.outcomes}
-        unread = sorted({round(o.velocity_m_s, VELOCITY_DIGITS) for o in known} - done)
-        if unread and None not in bracket_of(state.outcomes + list(known)):
-            do_round("stored", unread)
-            continue
         todo = expansion_velocities(state.outcomes, k, factor)
         if not todo:
             break
+        done = {round(o.velocity_m_s, VELOCITY_DIGITS) for o in state.outcomes}
+        speeds = {round(o.velocity_m_s, VELOCITY_DIGITS) for o in known}
+        unread = sorted(speeds - done)
+        if not set(todo) <= speeds and unread and _closes(state.outcomes + list(known)):
+            do_round("stored", unread)  # instead of an expansion that would run new velocities
+            continue
         do_round("expand", todo)
     if state.v0_m_s is None or state.v100_m_s is None:
         speeds = sorted(o.velocity_m_s for o in state.outcomes)

@@ -75,18 +75,23 @@ class RunStore:
         summary["images"] = [str(folder / Path(p).name) for p in summary.get("images") or []]
         return summary
 
-    def velocities(self) -> list[float]:
-        """The impact velocities (m/s, sorted, distinct) of every complete run of this version in
-        the store, whatever its scene: the candidates
-        :func:`~taichifab.studies.ballistic_limit.stored_outcomes` checks against one scene's key."""
+    def velocities(self, asked: RunRequest | None = None) -> list[float]:
+        """The impact velocities (m/s, sorted, distinct) of the complete runs of this version in
+        the store; with ``asked``, only those whose marker's request has its config, overrides and
+        arch (the velocity aside): the candidates
+        :func:`~taichifab.studies.ballistic_limit.stored_outcomes` then checks by key."""
         from .. import __version__
 
+        want = None if asked is None else (asked.config, list(asked.overrides), asked.arch)
         found = set()
         for marker in sorted(self.runs.glob(f"*/{MARKER}")):
             try:
                 record = json.loads(marker.read_text())
-                if record.get("taichifab_version") == __version__:
-                    found.add(float(record["request"]["velocity_m_s"]))
+                request = record["request"]
+                if record.get("taichifab_version") != __version__ or (
+                        want is not None and (request["config"], request["overrides"], request["arch"]) != want):
+                    continue
+                found.add(float(request["velocity_m_s"]))
             except (OSError, ValueError, KeyError, TypeError):
                 continue
         return sorted(found)

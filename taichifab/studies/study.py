@@ -73,11 +73,11 @@ def run_study(spec: StudySpec, cells: list[Cell], executor, out: str | Path, arc
         listed, batch_error = run_velocity_lists(cells, tracked, arch, progress)
         for n, cell in enumerate(cells):
             tracked.cell = n
-            progress.cell_started(n)
             try:
                 if cell.compute.kind == "velocities":
-                    done = listed_cell(cell, listed, batch_error, arch)
+                    done = listed_cell(cell, listed, batch_error, tracked, arch)
                 else:
+                    progress.cell_started(n)
                     done = run_cell(cell, tracked, cell_folder(out, n, cell), arch)
             except SearchError as exc:
                 result.failures.append((cell.label, str(exc)))
@@ -111,8 +111,8 @@ def run_velocity_lists(cells: list[Cell], tracked: "TrackingExecutor", arch: str
                        progress) -> tuple[dict[RunRequest, dict], Exception | None]:
     """Every ``velocities`` cell's runs through ``tracked`` in one batch (each run recorded for
     every cell that lists it): ({request: summary} of the runs that finished, the RuntimeError
-    that stopped the batch or None). A failed run does not raise here: the cells before the first
-    cell it leaves incomplete are still reported, then :func:`listed_cell` raises it."""
+    that stopped the batch or None). A failed run does not raise here: :func:`listed_cell`
+    reports the cells before it and raises it at its own cell."""
     owners: dict[RunRequest, list[int]] = {}
     for n, cell in enumerate(cells):
         if cell.compute.kind == "velocities":
@@ -129,13 +129,21 @@ def run_velocity_lists(cells: list[Cell], tracked: "TrackingExecutor", arch: str
     return got, None
 
 
-def listed_cell(cell: Cell, got: dict[RunRequest, dict], batch_error: Exception | None,
+def listed_cell(cell: Cell, got: dict[RunRequest, dict], batch_error: Exception | None, executor,
                 arch: str | None) -> CellResult:
-    """A ``velocities`` cell's result from the batch's runs (:func:`run_velocity_lists`); the
-    batch's error when one of the cell's runs did not finish."""
+    """A ``velocities`` cell's result from the batch's runs (:func:`run_velocity_lists`). When the
+    batch stopped on a failed run before this cell's runs all finished: the failure is raised at
+    the cell that holds the failed run; another cell's runs that the stop cut short (the local
+    pool kills the runs in flight) are run now, through ``executor`` (from their checkpoints)."""
+    from .api import same_run
+
     requests = [cell.request(v, arch=arch) for v in cell.velocities_m_s]
-    if any(r not in got for r in requests):
-        raise batch_error or RuntimeError(f"cell {cell.label}: a run of its velocity list is missing")
+    missing = [r for r in requests if r not in got]
+    if missing:
+        failed = getattr(batch_error, "request", None)
+        if batch_error is not None and (failed is None or any(same_run(failed, r) for r in missing)):
+            raise batch_error
+        got = {**got, **dict(executor.run(missing))}
     return CellResult.of(cell, [dict(got[r], role="list") for r in requests])
 
 
@@ -163,7 +171,7 @@ def v50_cell(cell: Cell, executor, folder: Path, arch: str | None) -> CellResult
 def velocity_cell(cell: Cell, executor, arch: str | None) -> CellResult:
     """The cell's velocity list, one batch through the executor, without images."""
     got = dict(executor.run([cell.request(v, arch=arch) for v in cell.velocities_m_s]))
-    return listed_cell(cell, got, None, arch)
+    return listed_cell(cell, got, None, executor, arch)
 
 
 def limit_cell(cell: Cell, executor, folder: Path, arch: str | None) -> CellResult:
@@ -266,12 +274,17 @@ class TrackingExecutor:
     def run(self, requests, owners: dict[RunRequest, list[int]] | None = None):
         """The inner executor's (request, summary) pairs, each recorded for the current cell, or
         for the cells ``owners`` names for it (a batch of several cells' runs)."""
+        from .api import same_run
+
         requests = list(requests)
         stored = {r for r in requests if self.store is not None and self.store.get(r) is not None}
+        counted: list[RunRequest] = []  # runs already counted in this batch (another cell's request for it)
         for request, summary in self.inner.run(requests):
             cells = owners.get(request, [self.cell]) if owners else [self.cell]
+            first = not any(same_run(request, c) for c in counted)
+            counted.append(request)
             for n, cell in enumerate(cells):
-                self._record(cell, request, summary, request in stored, counted=n == 0)
+                self._record(cell, request, summary, request in stored, counted=first and n == 0)
             yield request, summary
 
     def _record(self, cell: int, request: RunRequest, summary: dict, from_store: bool, counted: bool = True) -> None:
