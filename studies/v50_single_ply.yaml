@@ -5,6 +5,10 @@
 name: v50_single_ply
 description: "V50 of the Yu et al. single ply (5.56 mm sphere), Weibull yarn strength m = 12 over one yarn pitch"
 base: yu_single_ply.yaml
+# strength_scale 1.20: the stochastic model's calibration (its V50 83.6 m/s [81.5, 86.2] at standard
+# fidelity; docs/strength_statistics.md, "The calibration with the statistics on"); the scene's
+# 1.05 is the deterministic model's.
 set:
   - "target.meso.strength_statistics={distribution: weibull, modulus: 12}"
+  - "target.meso.strength_scale=1.20"
 compute: {kind: v50, velocities: 6, replicates: 4, bracket_m_s: [78, 90]}

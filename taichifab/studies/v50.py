@@ -198,8 +198,10 @@ def plot_v50(fit: V50Fit, path) -> str:
     v = np.linspace(lo - pad, hi + pad, 300)
     ax.plot(v, fit.probability(v), color="black", lw=2, label=f"{fit.link} fit")
     jitter = np.random.default_rng(0).uniform(-0.02, 0.02, fit.shots)
-    ax.scatter(fit.velocities_m_s, fit.perforated + jitter, c=np.where(fit.perforated, "#d62728", "#1f77b4"), s=25,
-               zorder=3, label="shots (1 perforated, 0 stopped)")
+    through = np.asarray(fit.perforated, dtype=bool)
+    for chosen, colour, name in ((through, "#d62728", "perforated"), (~through, "#1f77b4", "stopped")):
+        ax.scatter(fit.velocities_m_s[chosen], fit.perforated[chosen] + jitter[chosen], c=colour, s=25, zorder=3,
+                   label=f"shots {name} ({int(chosen.sum())}; at {int(name == 'perforated')})")
     lo_ci, hi_ci = fit.v50_ci_profile_m_s
     ax.axvspan(max(lo_ci, v[0]), min(hi_ci, v[-1]), color="0.85", label="V50 95 % interval (profile likelihood)")
     # V10 left of its line, V90 right of its own, V50 above both: readable however steep the curve
