@@ -112,6 +112,9 @@ def _parser() -> argparse.ArgumentParser:
                           "taichifab/verification/hard.py) instead of the closed-form cases")
     ver.add_argument("--size", choices=["small", "full"], default="small",
                      help="with --hard: each case on its scene's quick mesh (small, default) or at standard fidelity")
+    ver.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="with --hard: a scene override added to every case after its own (e.g. "
+                          "contact.edge_contact=true, to see what an option does to the suite)")
     return p
 
 
@@ -321,6 +324,8 @@ def _verify(args) -> int:
 
     if args.hard:
         return _verify_hard(args)
+    if args.overrides:
+        raise ConfigError([("--set", "only with --hard (the closed-form cases build their own models)")])
     report = run_cases(arch=args.arch, only=args.case, jobs=args.jobs or os.cpu_count() or 1)
     print(report.table())
     if args.json_file is not None:
@@ -335,10 +340,12 @@ def _verify_hard(args) -> int:
         print(f"  {r.name}: {'passed' if r.passed else 'FAILED: ' + '; '.join(r.failures)} ({r.wall_s:.0f} s)",
               flush=True)
 
-    results = run_hard(args.case, size=args.size, arch=args.arch, jobs=args.jobs or 1, progress=progress)
+    results = run_hard(args.case, size=args.size, arch=args.arch, jobs=args.jobs or 1, progress=progress,
+                       extra=tuple(args.overrides))
     print(table(results))
     if args.json_file is not None:
-        args.json_file.write_text(json.dumps({"size": args.size, "cases": [r.as_json() for r in results]}, indent=2))
+        args.json_file.write_text(json.dumps({"size": args.size, "overrides": list(args.overrides),
+                                              "cases": [r.as_json() for r in results]}, indent=2))
     return 0 if all(r.passed for r in results) else 1
 
 

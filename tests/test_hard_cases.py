@@ -59,12 +59,14 @@ def test_cheap_hard_cases_pass(case):
 def test_verify_hard_writes_the_json(tmp_path, capsys):
     # the cheapest case (refused before it runs): the command line and the file, not the physics
     out = tmp_path / "hard.json"
-    status = main(["verify", "--hard", "--case", "plies_interpenetrated", "--json", str(out)])
+    status = main(["verify", "--hard", "--case", "plies_interpenetrated", "--json", str(out),
+                   "--set", "contact.friction=0.3"])
     assert status == 0, capsys.readouterr()
     data = json.loads(out.read_text())
-    assert data["size"] == "small"
+    assert data["size"] == "small" and data["overrides"] == ["contact.friction=0.3"]
     (case,) = data["cases"]
     assert case["name"] == "plies_interpenetrated" and case["passed"] is True and case["exit_status"] == 2
+    assert main(["verify", "--set", "contact.friction=0.3"]) == 2  # the closed-form cases take no overrides
 
 
 # The cases that fail today, each for a reason in docs/hard_cases.md: bugs to fix, not thresholds
@@ -72,11 +74,10 @@ def test_verify_hard_writes_the_json(tmp_path, capsys):
 # few within 10 % of a bound on the third run (MARGINAL) are not strict, since a run on two
 # threads sums its forces in a varying order and can land either side.
 PENETRATION = "load-driven penetration at the projectile's edges or between plies (docs/hard_cases.md)"
-KNOWN_FAILURES = {
-    "obliquity_45": PENETRATION, "obliquity_70": PENETRATION, "yaw_20_fsp": PENETRATION,
-    "edge_impact": PENETRATION, "plies_20": PENETRATION, "strength_10": PENETRATION,
-}
-MARGINAL = {"yaw_20_fsp", "edge_impact", "plies_20"}  # 0.50, 0.54, 0.55 on the third run
+KNOWN_FAILURES = {"yaw_20_fsp": PENETRATION, "plies_20": PENETRATION, "strength_10": PENETRATION}
+# 0.50 and 0.55 on the third run; the FSP at 45 and 70 degrees and the edge impact left the list
+# when the penalty stopped taking clamped nodes for movable ones (0.47, 0.42, 0.46: docs/hard_cases.md)
+MARGINAL = {"yaw_20_fsp", "plies_20"}
 
 
 @pytest.mark.slow

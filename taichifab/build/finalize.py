@@ -63,4 +63,5 @@ def _surface(built: BuiltScene, model):
 
     c = built.contact
     identity = contact_identity(built.mesh, model.solid_faces, model.node_count)
-    return SurfaceContact(model, identity, c.candidates_per_node, c.penalty_scale, c.friction, c.search_margin)
+    return SurfaceContact(model, identity, c.candidates_per_node, c.penalty_scale, c.friction, c.search_margin,
+                          edges=c.edge_contact)

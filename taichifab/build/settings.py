@@ -37,7 +37,8 @@ class ContactSettings:
     friction: Coulomb coefficient, -; penalty_scale: k = scale m / dt^2, -; candidates_per_node:
     capacity of each node's candidate list (None: estimated from the mesh); search_margin: m
     (None: from the mesh); penetration_limit: the largest penetration aimed at, a fraction of the
-    contact thickness, that bounds the time step (None: no bound). Who may touch whom is the
+    contact thickness, that bounds the time step (None: no bound); edge_contact: a meshed
+    projectile's edges against the fabric's edges too (contact.edges). Who may touch whom is the
     contact identity (contact.identity), made in build.finalize once the projectile's faces are
     numbered.
     """
@@ -47,6 +48,7 @@ class ContactSettings:
     candidates_per_node: int | None
     search_margin: float | None
     penetration_limit: float | None = None
+    edge_contact: bool = False
 
 
 def solver_settings(scene) -> SolverSettings:
@@ -67,4 +69,4 @@ def contact_settings(scene) -> ContactSettings:
     return ContactSettings(
         friction=c.friction, penalty_scale=c.penalty_scale, candidates_per_node=c.candidates_per_node,
         search_margin=None if c.search_margin_mm is None else c.search_margin_mm * 1e-3,
-        penetration_limit=c.penetration_limit)
+        penetration_limit=c.penetration_limit, edge_contact=c.edge_contact)

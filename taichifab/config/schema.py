@@ -331,6 +331,12 @@ class Contact(Strict):
                     "then the penalty spring compresses v dt / sqrt(penalty_scale) more); binds only while the "
                     "projectile is fast for the mesh; null = the element step alone "
                     "(docs/hard_cases.md, penetration)")
+    edge_contact: bool = Field(
+        default=False,
+        description="edge-to-edge contact besides node-to-segment: a meshed projectile's feature edges (faces "
+                    "more than 15 deg apart: the FSP's rim and facets) against the fabric elements' edges, "
+                    "so that an edge crossing a yarn between their nodes is held (contact/edges.py; "
+                    "docs/hard_cases.md, edge-to-edge contact); no effect on an analytic projectile")
     candidates_per_node: Optional[int] = Field(
         default=None, ge=4, le=512,
         description="capacity of each node's candidate-segment list in the single-surface contact; "

@@ -55,6 +55,7 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
     if not meshed:
         add(_set(p, "projectile", {"material", "mesh_refinement", "formulation"}),
             "an analytic rigid projectile has no mesh and no material")
+        add(_set(scene.contact, "contact", {"edge_contact"}), "an analytic projectile has no edges")
         if p.shape == "sphere":
             add(_set(p, "projectile", {"roll_deg"}), "a sphere has no roll")
     elif p.rigid:

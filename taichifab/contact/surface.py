@@ -66,7 +66,9 @@ from ..backend import ti
 from ..fixed_point import add_contact_force, add_friction_force
 from ..geometry.mesh import BoundaryKind
 from ..timestep import planned_time_step
+from .edges import EdgeSet, edge_contact_forces
 from .identity import ContactIdentity, touch_rule
+from .penalty import coulomb_friction, mobility, predicted_velocity, reduced_mass
 
 HASH_PRIMES = (73856093, 19349663, 83492791, 48397133)
 
@@ -175,11 +177,14 @@ class SurfaceContact:
     the host reads rebuild once a step and launches the build only when it is due
     (tests/test_rebuild_decision.py: the same bits). max_levels: size levels of the broad phase
     (1: one grid sized for the largest segment, what benchmarks/bench_broad_phase.py compares).
+    edges: edge-to-edge contact as well (contact.edges; only with a meshed projectile): edges the
+    contact.edges.EdgeSet, the projectile faces' reach on the lists longer by its reach, and
+    solid_count (N,) the projectile faces on each node's list.
     """
 
     def __init__(self, model, identity: ContactIdentity, capacity: int | None, penalty_scale: float,
                  friction: float, margin: float | None = None, device_decision: bool | None = None,
-                 max_levels: int = SIZE_LEVELS, per_node_validity: bool = True):
+                 max_levels: int = SIZE_LEVELS, per_node_validity: bool = True, edges: bool = False):
         from .. import backend
 
         if not 1 <= max_levels <= MAX_SIZE_LEVELS:
@@ -209,6 +214,12 @@ class SurfaceContact:
         self.h_max = h_max
         seg_radius = np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=2).max(axis=1)
         seg_bound = 1.1 * seg_radius + model.node_half_thickness_np[seg_conn].max(axis=1)
+        # edge-to-edge contact (contact.edges) finds a fabric edge's projectile faces on its first
+        # node's list: the faces reach one fabric edge (and a half thickness) further
+        self.edges = EdgeSet(model, faces) if edges and self.has_solid else None
+        self.edge_contact = self.edges is not None
+        if self.edge_contact:
+            seg_bound[e:] += self.edges.reach
         # a node within seg_bound + h_node + margin of a segment's centroid lies in the 27 cells
         # around the centroid's cell when the cell is at least that reach (0.1 % over: rounding)
         seg_level, level_cells = size_levels(seg_bound + h_max + self.margin, max_levels)
@@ -267,6 +278,8 @@ class SurfaceContact:
             backend.load(self.seg_thickness, model.node_half_thickness_np[seg_conn].max(axis=1))
         self.candidates = ti.field(ti.i32, shape=(n, self.capacity))
         self.candidate_count = ti.field(ti.i32, shape=n)
+        if self.edge_contact:
+            self.solid_count = ti.field(ti.i32, shape=n)  # projectile faces on each node's list
         self.disp_at_build = ti.Vector.field(3, backend.real, shape=n)
         self.per_node_validity = bool(per_node_validity)
         self.stale = ti.field(ti.i32, shape=n)
@@ -323,6 +336,9 @@ class SurfaceContact:
         segment_centres(model, state, self)
         surface_contact_forces(model, state, self, self.friction > 0.0, features.has_erosion)
         launches["surface_contact_forces"] += 1
+        if self.edge_contact:
+            edge_contact_forces(model, state, self, self.edges, self.friction > 0.0, features.has_erosion)
+            launches["edge_contact_forces"] += 1
 
     def after_update(self, model, state, features, launches) -> None:
         """Which lists the step made stale (decides the next build)."""
@@ -330,7 +346,8 @@ class SurfaceContact:
 
     @staticmethod
     def kernels() -> dict:
-        return dict(surface_contact_forces=surface_contact_forces, gather_candidates=gather_candidates)
+        return dict(surface_contact_forces=surface_contact_forces, gather_candidates=gather_candidates,
+                    edge_contact_forces=edge_contact_forces)
 
     @property
     def builds(self) -> int:
@@ -512,6 +529,7 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
             due = sc.stale[i_n] != 0 or sc.moved[i_n] > REBUILD_ALONG_FRACTION * sc.margin
         if due:
             count = 0
+            solids = 0
             sc.stale[i_n] = 0
             sc.disp_at_build[i_n] = state.node_disp[i_n]
             sc.disp_prev[i_n] = state.node_disp[i_n]  # a no-op after the first build
@@ -555,6 +573,9 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
                                         if count < sc.capacity:
                                             sc.candidates[i_n, count] = i_e
                                             count += 1
+                                            if ti.static(sc.edge_contact):
+                                                if sc.seg_quad[i_e] < 0:
+                                                    solids += 1
                                         else:
                                             sc.overflow[None] = 1
             if ti.static(sc.per_node_validity):
@@ -571,6 +592,8 @@ def gather_candidates(model: ti.template(), state: ti.template(), sc: ti.templat
                         j -= 1
                     sc.candidates[i_n, j + 1] = item
             sc.candidate_count[i_n] = count
+            if ti.static(sc.edge_contact):
+                sc.solid_count[i_n] = solids
     if _due(sc, guarded):
         sc.build_count[None] += 1
         sc.rebuild[None] = 0
@@ -641,30 +664,17 @@ def closest_on_quad(p, x0, x1, x2, x3):
 
 
 @ti.func
-def _predicted_velocity(model, state, i_n, dt):
-    """(inverse mass, velocity at the end of the step under the internal force alone) of a node;
-    a fixed or prescribed node keeps its velocity and takes no impulse (inverse mass 0)."""
-    inv = 0.0
-    v = state.node_vel[i_n]
-    if model.node_boundary[i_n] == BoundaryKind.FREE:
-        inv = 1.0 / model.node_mass[i_n]
-        v += state.node_force_int[i_n] * (inv * dt)
-    return inv, v
-
-
-@ti.func
 def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(), on_projectile):
     """Penalty (and friction) force on node i_n against the segment point with weights w;
     on_projectile: the pair involves the projectile (counted in state.projectile_contacts)."""
     m_s = 0.0
     h_s = 0.0
-    v_s = ti.Vector([0.0, 0.0, 0.0])
+    mobile_s = 0.0
     for a in ti.static(range(4)):
         m_s += w[a] * model.node_mass[conn[a]]
         h_s += w[a] * model.node_half_thickness[conn[a]]
-        v_s += w[a] * state.node_vel[conn[a]]
-    m_n = model.node_mass[i_n]
-    m_eff = m_n * m_s / (m_n + m_s)
+        mobile_s += w[a] * mobility(model, conn[a])
+    m_eff = reduced_mass(model.node_mass[i_n], mobility(model, i_n), m_s, mobile_s)
     k = sc.penalty_scale * m_eff / (dt * dt)
     fn = k * depth
     f = fn * nrm
@@ -675,19 +685,15 @@ def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(
         # mu fn at any speed. (Against the current velocity alone, a steady load crept at
         # F dt / m and slow sliding felt less than mu fn.) Fixed and prescribed nodes take no
         # impulse: they add no inverse mass.
-        inv_n, v_n = _predicted_velocity(model, state, i_n, dt)
+        inv_n, v_n = predicted_velocity(model, state, i_n, dt)
         inv_s = 0.0
         v_sp = ti.Vector([0.0, 0.0, 0.0])
         for a in ti.static(range(4)):
-            inv_a, v_a = _predicted_velocity(model, state, conn[a], dt)
+            inv_a, v_a = predicted_velocity(model, state, conn[a], dt)
             inv_s += w[a] * w[a] * inv_a
             v_sp += w[a] * v_a
-        v_rel = v_n - v_sp
-        v_t = v_rel - v_rel.dot(nrm) * nrm
-        speed = v_t.norm()
-        if speed > 0.0 and inv_n + inv_s > 0.0:
-            ft = ti.min(sc.friction * fn, speed / ((inv_n + inv_s) * dt))
-            f_friction = -ft * v_t / speed
+        sliding, f_friction = coulomb_friction(sc.friction, fn, nrm, v_n - v_sp, inv_n + inv_s, dt)
+        if sliding:
             f += f_friction
             # kept apart too: the integrator takes its work over the step as the central
             # difference moves the nodes (the frictional-work account; integrator.update_nodes)

@@ -194,11 +194,13 @@ def judge(case: HardCase, status: int, summary: dict | None, message: str) -> Ha
     return result
 
 
-def run_case(case: HardCase, size: str = "small", arch: str = "cpu", threads: int | None = None) -> HardResult:
-    """Run one case as a user would (its own process) and judge it."""
+def run_case(case: HardCase, size: str = "small", arch: str = "cpu", threads: int | None = None,
+             extra: tuple[str, ...] = ()) -> HardResult:
+    """Run one case as a user would (its own process) and judge it; ``extra``: --set overrides
+    applied after the case's own."""
     with tempfile.TemporaryDirectory(prefix=f"hard_{case.name}_") as out:
         cmd = [sys.executable, "-m", "taichifab", "run"] + ([str(CONFIGS / case.scene)] if case.scene else [])
-        for item in case.overrides(size):
+        for item in list(case.overrides(size)) + list(extra):
             cmd += ["--set", item]
         cmd += ["--out", out, "--json", "--quiet", "--no-images", "--arch", arch]
         if threads:
@@ -235,15 +237,16 @@ def select(names: list[str] | None = None, cost: str | None = None) -> list[Hard
 
 
 def run_hard(names: list[str] | None = None, size: str = "small", arch: str = "cpu", jobs: int = 1,
-             progress=None) -> list[HardResult]:
-    """Run the chosen cases, ``jobs`` at a time (each with its share of the cores)."""
+             progress=None, extra: tuple[str, ...] = ()) -> list[HardResult]:
+    """Run the chosen cases, ``jobs`` at a time (each with its share of the cores), each with the
+    --set overrides ``extra`` after its own."""
     import os
     from concurrent.futures import ThreadPoolExecutor
 
     cases = select(names)
     threads = max(1, (os.cpu_count() or 1) // max(1, jobs))
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = [pool.submit(run_case, c, size, arch, threads) for c in cases]
+        futures = [pool.submit(run_case, c, size, arch, threads, extra) for c in cases]
         results = []
         for fut in futures:
             results.append(fut.result())

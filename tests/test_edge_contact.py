@@ -1,0 +1,129 @@
+"""Edge-to-edge contact (contact/edges.py) and the penalty's reduced mass against immovable nodes
+(contact/penalty.py), on a 1 mm steel cube and one fabric quad (h = 0.1 mm, the wall of
+verification.harness.solid_model)."""
+
+import numpy as np
+
+MM = 1e-3
+BISECTOR = np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0)  # outward between the cube's top (z) and x faces
+
+
+def _cube_and_quad(nodes_mm, edges: bool, boundary=None):
+    """The elastic 1 mm cube (2 x 2 x 2 hexahedra, [0, 1] mm^3) and one fabric quad at ``nodes_mm``
+    (4, 3); every face is on every node's list (2 mm margin). After one force evaluation at rest, what
+    it measured as host data (each call starts Taichi afresh, which frees the fields of the call
+    before): force (N, 3) N, overlap (the largest overlap ratio), feature and fabric edge counts,
+    node masses (N,) kg, reference positions (N, 3) m and the fabric's node count."""
+    from taichifab.contact.identity import contact_identity
+    from taichifab.contact.surface import SurfaceContact
+    from taichifab.geometry.mesh import FabricMesh
+    from taichifab.integrator import Integrator
+    from taichifab.verification.harness import solid_model
+    from taichifab.verification.projectile import STEEL_RHO, box_mesh, solid_projectile
+
+    wall = FabricMesh(node_position=np.asarray(nodes_mm, dtype=float) * MM, node_ply=np.zeros(4, np.int32),
+                      node_boundary=np.zeros(4, np.int8) if boundary is None else np.asarray(boundary, np.int8),
+                      quad_conn=np.array([[0, 1, 2, 3]], np.int32), quad_ply=np.zeros(1, np.int32),
+                      quad_axis=np.array([[1.0, 0.0]]))
+    model, state, _ = solid_model(solid_projectile(box_mesh((MM, MM, MM), (2, 2, 2)), STEEL_RHO, rigid=False),
+                                  wall=wall)
+    contact = SurfaceContact(model, contact_identity(wall, model.solid_faces, model.node_count), None, 0.5, 0.0,
+                             margin=2 * MM, edges=edges)
+    Integrator(model, state, contact).forces()
+    edge_set = contact.edges
+    return dict(force=state.node_force_contact.to_numpy(), overlap=float(contact.max_overlap_ratio[None]),
+                features=edge_set.feature_count if edge_set else 0, edges=edge_set.edge_count if edge_set else 0,
+                mass=model.node_mass.to_numpy(), ref=model.node_ref_np.copy(), fabric_nodes=model.fabric_node_count)
+
+
+def _over_the_edge(shift_mm: float = 0.0):
+    """A quad wrapped over the cube's top edge along y (x = z = 1 mm): its nodes 0.05 mm onto the top
+    face and the x face, its x-edges cutting the corner 0.106 mm deep (shifted out along the
+    bisector by shift_mm)."""
+    base = np.array([[0.8, 0.4, 1.05], [1.05, 0.4, 0.8], [1.05, 0.6, 0.8], [0.8, 0.6, 1.05]])
+    return base + shift_mm * BISECTOR
+
+
+def _corner_depth(nodes_mm) -> float:
+    """mm: how far the corner line (x = z = 1) lies outside the quad's edge 0 -> 1, along the bisector
+    (positive: the edge cuts through the cube)."""
+    a = np.asarray(nodes_mm)[0]
+    return float((np.array([1.0, a[1], 1.0]) - a) @ BISECTOR)
+
+
+def test_fabric_edges_are_each_edge_once_with_its_quads():
+    from taichifab.contact.edges import fabric_edges
+
+    # two quads side by side and a triangle (corner 3 = corner 2) on the second's far side
+    conn = np.array([[0, 1, 4, 3], [1, 2, 5, 4], [2, 6, 5, 5]])
+    ends, quads = fabric_edges(conn)
+    assert len(ends) == 7 + 2  # the two quads' seven edges, the triangle's two new ones
+    as_set = {tuple(e): tuple(q) for e, q in zip(ends.tolist(), quads.tolist())}
+    assert as_set[(1, 4)] == (0, 1) and as_set[(2, 5)] == (1, 2) and as_set[(0, 1)] == (0, -1)
+    assert all(a < b for a, b in ends.tolist())
+
+
+def test_the_cube_has_its_twelve_edges_as_feature_edges_and_no_others():
+    from taichifab.contact.edges import feature_edges
+    from taichifab.verification.projectile import box_mesh
+
+    mesh = box_mesh((MM, MM, MM), (2, 2, 2))
+    faces = mesh.boundary_faces()
+    mask, neighbour = feature_edges(faces, mesh.nodes)
+    bits = sum(bin(int(m)).count("1") for m in mask)
+    assert bits == 2 * 24  # 12 cube edges of 2 element edges each, seen from both faces
+    assert np.all(neighbour >= 0)  # a closed surface: every edge has its other face
+
+
+def test_an_edge_cutting_the_corner_is_pushed_out_along_the_bisector_by_its_depth():
+    """Without edge contact only the two nodes' face contacts act (0.05 mm each); with it, each of the
+    quad's two x-edges adds a pair at the corner, of overlap h + 0.106 mm, along the outward
+    bisector; the contact forces still sum to zero, and the overlap is reported."""
+    nodes = _over_the_edge()
+    h = 0.1
+    off = _cube_and_quad(nodes, edges=False)
+    on = _cube_and_quad(nodes, edges=True)
+    f_off, f_on = off["force"], on["force"]
+    extra = (f_on - f_off)[:4].sum(axis=0)
+    assert np.linalg.norm(extra) > 0.5 * np.linalg.norm(f_off[:4].sum(axis=0))
+    assert np.allclose(extra / np.linalg.norm(extra), BISECTOR, atol=1e-6)
+    assert np.allclose(f_on.sum(axis=0), 0.0, atol=1e-9 * np.abs(f_on).max())
+    assert abs(on["overlap"] - (h + _corner_depth(nodes)) / h) < 1e-6
+    assert off["overlap"] < 0.51  # the nodes' own 0.05 mm
+    assert on["features"] == 24 and on["edges"] == 4
+
+
+def test_edges_clear_of_the_corner_by_their_thickness_feel_nothing():
+    """Moved out along the bisector, the edge pair's overlap falls as h - (shift - corner depth) and
+    is gone once the quad clears the corner by its half thickness."""
+    h = 0.1
+    for shift, touching in ((0.15, True), (0.25, False)):
+        nodes = _over_the_edge(shift)
+        gap = shift - _corner_depth(_over_the_edge())
+        run = _cube_and_quad(nodes, edges=True)
+        if touching:
+            assert abs(run["overlap"] - (h - gap) / h) < 1e-6
+        else:
+            assert h - gap < 0 and np.abs(run["force"]).max() == 0.0
+
+
+def test_a_corner_pressed_into_a_clamped_quad_meets_its_own_mass_not_the_quads():
+    """The cube's top corner node pressed 0.05 mm into a quad whose nodes are all clamped: the penalty's
+    reduced mass is the corner node's own (the clamped nodes cannot move); before, it was the
+    reduced mass of the corner and the quad's weighted mass, as if the clamp could give way (the
+    FSP's corner driven into the clamp of the small 70 deg case: docs/hard_cases.md)."""
+    from taichifab.geometry.mesh import BoundaryKind
+
+    c = np.array([1.0, 1.0, 1.05])  # 0.05 mm over the corner, the quad normal to the cube's diagonal
+    u1, u2 = np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0), np.array([1.0, 1.0, -2.0]) / np.sqrt(6.0)
+    quad = np.array([c - 0.4 * u2, c + 0.4 * u1, c + 0.4 * u2, c - 0.4 * u1])  # its nodes clear of the cube
+    run = _cube_and_quad(quad, edges=False)
+    free, mass = run["force"], run["mass"]
+    fixed = _cube_and_quad(quad, edges=False, boundary=np.full(4, BoundaryKind.FIXED))["force"]
+    solid = run["ref"][run["fabric_nodes"]:]
+    corner = run["fabric_nodes"] + int(np.argmin(np.linalg.norm(solid - MM, axis=1)))
+    touched = np.flatnonzero(np.abs(free).max(axis=1) > 0)
+    assert corner in touched and set(touched) <= {0, 1, 2, 3, corner}  # the corner's pair alone
+    m_corner, m_quad = mass[corner], mass[0]  # one quad: its four nodes alike, weights summing to one
+    f_free, f_fixed = np.linalg.norm(free[corner]), np.linalg.norm(fixed[corner])
+    assert abs(f_fixed / f_free - (m_corner + m_quad) / m_quad) < 1e-6 * (m_corner + m_quad) / m_quad
