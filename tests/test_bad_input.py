@@ -35,6 +35,8 @@ def test_keys_the_chosen_model_does_not_read_are_named():
     assert "solver.time_step_safety" in _unread(None, "solver.time_step_us=0.01", "solver.time_step_safety=0.5")
     assert "contact.penetration_limit" in _unread(None, "solver.time_step_us=0.01", "contact.penetration_limit=0.3")
     assert "contact.edge_contact" in _unread(None, "contact.edge_contact=true")  # the analytic sphere
+    assert "contact.damping" in _unread(None, "contact.damping=0.1")  # one macro ply: no surface contact
+    assert "contact.damping" not in _unread(None, "contact.damping=0.1", "target.plies=2")
     assert "contact.edge_contact" not in _unread(None, "contact.edge_contact=true", "projectile.representation=mesh")
     assert "target.ply_gap_mm" in _unread(None, "target.ply_gap_mm=0.1")  # one ply
     assert "target.ply_gap_mm" not in _unread(None, "target.ply_gap_mm=0.1", "target.plies=2")

@@ -8,7 +8,7 @@ MM = 1e-3
 BISECTOR = np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0)  # outward between the cube's top (z) and x faces
 
 
-def _cube_and_quad(nodes_mm, edges: bool, boundary=None):
+def _cube_and_quad(nodes_mm, edges: bool, boundary=None, damping: float = 0.0, cube_velocity=None):
     """The elastic 1 mm cube (2 x 2 x 2 hexahedra, [0, 1] mm^3) and one fabric quad at ``nodes_mm``
     (4, 3); every face is on every node's list (2 mm margin). After one force evaluation at rest, what
     it measured as host data (each call starts Taichi afresh, which frees the fields of the call
@@ -28,12 +28,21 @@ def _cube_and_quad(nodes_mm, edges: bool, boundary=None):
     model, state, _ = solid_model(solid_projectile(box_mesh((MM, MM, MM), (2, 2, 2)), STEEL_RHO, rigid=False),
                                   wall=wall)
     contact = SurfaceContact(model, contact_identity(wall, model.solid_faces, model.node_count), None, 0.5, 0.0,
-                             margin=2 * MM, edges=edges)
+                             margin=2 * MM, edges=edges, damping=damping)
+    if cube_velocity is not None:  # every node of the cube at this velocity, m/s
+        from taichifab import backend
+
+        v = np.zeros((model.node_count, 3))
+        v[model.fabric_node_count:] = cube_velocity
+        backend.load(state.node_vel, v)
     Integrator(model, state, contact).forces()
+    corner = model.fabric_node_count + int(np.argmin(np.linalg.norm(model.node_ref_np[model.fabric_node_count:] - MM,
+                                                                   axis=1)))
     edge_set = contact.edges
     return dict(force=state.node_force_contact.to_numpy(), overlap=float(contact.max_overlap_ratio[None]),
                 features=edge_set.feature_count if edge_set else 0, edges=edge_set.edge_count if edge_set else 0,
-                mass=model.node_mass.to_numpy(), ref=model.node_ref_np.copy(), fabric_nodes=model.fabric_node_count)
+                mass=model.node_mass.to_numpy(), ref=model.node_ref_np.copy(), fabric_nodes=model.fabric_node_count,
+                corner_force=state.node_force_contact.to_numpy()[corner])
 
 
 def _over_the_edge(shift_mm: float = 0.0):
@@ -127,3 +136,22 @@ def test_a_corner_pressed_into_a_clamped_quad_meets_its_own_mass_not_the_quads()
     m_corner, m_quad = mass[corner], mass[0]  # one quad: its four nodes alike, weights summing to one
     f_free, f_fixed = np.linalg.norm(free[corner]), np.linalg.norm(fixed[corner])
     assert abs(f_fixed / f_free - (m_corner + m_quad) / m_quad) < 1e-6 * (m_corner + m_quad) / m_quad
+
+
+def test_damping_takes_its_share_of_critical_off_the_approach_and_never_pulls():
+    """The corner over a free quad (the test above), the cube moving toward the quad at v: the
+    damped normal force is the spring's less 2 zeta sqrt(k m_eff) v_rel (v_rel < 0 approaching, so
+    it adds), linear in v; moving apart fast enough, the pair pulls nothing (zero, not negative)."""
+    c = np.array([1.0, 1.0, 1.05])
+    u1, u2 = np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0), np.array([1.0, 1.0, -2.0]) / np.sqrt(6.0)
+    quad = np.array([c - 0.4 * u2, c + 0.4 * u1, c + 0.4 * u2, c - 0.4 * u1])
+    normal = np.ones(3) / np.sqrt(3.0)  # out of the quad toward the cube is -normal
+    forces = {}
+    for damping, speed in ((0.0, 0.0), (0.2, 10.0), (0.2, 20.0), (0.2, -1e4)):
+        forces[damping, speed] = _cube_and_quad(quad, edges=False, damping=damping,
+                                                cube_velocity=speed * normal)["corner_force"]
+    spring = np.linalg.norm(forces[0.0, 0.0])
+    added_10 = np.linalg.norm(forces[0.2, 10.0]) - spring
+    added_20 = np.linalg.norm(forces[0.2, 20.0]) - spring
+    assert added_10 > 0.0 and abs(added_20 / added_10 - 2.0) < 1e-6
+    assert np.linalg.norm(forces[0.2, -1e4]) == 0.0

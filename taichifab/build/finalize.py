@@ -64,4 +64,4 @@ def _surface(built: BuiltScene, model):
     c = built.contact
     identity = contact_identity(built.mesh, model.solid_faces, model.node_count)
     return SurfaceContact(model, identity, c.candidates_per_node, c.penalty_scale, c.friction, c.search_margin,
-                          edges=c.edge_contact)
+                          edges=c.edge_contact, damping=c.damping)

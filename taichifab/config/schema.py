@@ -331,6 +331,13 @@ class Contact(Strict):
                     "then the penalty spring compresses v dt / sqrt(penalty_scale) more); binds only while the "
                     "projectile is fast for the mesh; null = the element step alone "
                     "(docs/hard_cases.md, penetration)")
+    damping: float = Field(
+        default=0.0, ge=0, le=1,
+        description="viscous damping of each penalty pair of the single-surface contact (fabric on fabric, "
+                    "a meshed projectile on the fabric), as a fraction of the pair spring's critical damping "
+                    "(LS-DYNA's VDC / 100): a node pinched between two contacts rattles between them "
+                    "without it (docs/hard_cases.md, contact damping); the analytic projectile's contact "
+                    "is not damped; 0 = none")
     edge_contact: bool = Field(
         default=False,
         description="edge-to-edge contact besides node-to-segment: a meshed projectile's feature edges (faces "

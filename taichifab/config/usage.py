@@ -52,6 +52,9 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
     if tgt.clamp is not None and tgt.clamp.kind != "circular":
         add(_set(tgt.clamp, "target.clamp", {"diameter_mm"}), f"a '{tgt.clamp.kind}' clamp has no diameter")
     meshed = uses_mesh(p)
+    if tgt.model == "macro" and tgt.plies == 1 and not meshed:
+        add(_set(scene.contact, "contact", {"damping"}),
+            "one macro ply struck by an analytic projectile has no single-surface contact to damp")
     if not meshed:
         add(_set(p, "projectile", {"material", "mesh_refinement", "formulation"}),
             "an analytic rigid projectile has no mesh and no material")

@@ -41,7 +41,7 @@ import numpy as np
 from ..backend import ti
 from ..fixed_point import add_contact_force, add_friction_force
 from ..timestep import planned_time_step
-from .penalty import coulomb_friction, mobility, predicted_velocity, reduced_mass
+from .penalty import coulomb_friction, damped_normal_force, mobility, predicted_velocity, reduced_mass
 
 FEATURE_ANGLE_DEG = 15.0
 """A projectile edge is a feature edge when its two faces' normals differ by more than this. The
@@ -185,7 +185,12 @@ def _push_edges(model, state, sc, a, b, s, p, q, t, depth, nrm, dt, friction: ti
     m_p = (1.0 - t) * model.node_mass[p] + t * model.node_mass[q]
     m_eff = reduced_mass(m_f, (1.0 - s) * mobility(model, a) + s * mobility(model, b),
                          m_p, (1.0 - t) * mobility(model, p) + t * mobility(model, q))
-    fn = sc.penalty_scale * m_eff / (dt * dt) * depth
+    k = sc.penalty_scale * m_eff / (dt * dt)
+    fn = k * depth
+    if ti.static(sc.damping > 0.0):
+        v_rel = ((1.0 - s) * state.node_vel[a] + s * state.node_vel[b] - (1.0 - t) * state.node_vel[p]
+                 - t * state.node_vel[q])
+        fn = damped_normal_force(fn, k, m_eff, v_rel.dot(nrm), sc.damping)
     f = fn * nrm
     if ti.static(friction):
         inv_a, v_a = predicted_velocity(model, state, a, dt)

@@ -71,3 +71,12 @@ def reduced_mass(m_a, mobile_a, m_b, mobile_b):
         if den > 0.0:
             m_eff = m_a * m_b / den
     return m_eff
+
+
+@ti.func
+def damped_normal_force(fn, k, m_eff, v_rel_n, damping):
+    """N: the pair's normal force, the penalty's fn = k depth (k N/m, m_eff kg) less the viscous
+    damping 2 damping sqrt(k m_eff) v_rel_n (damping: the fraction of the spring's critical damping,
+    LS-DYNA's VDC / 100; v_rel_n m/s, the first point's velocity less the second's along the
+    normal out of the second: positive while they separate), never pulling (at least 0)."""
+    return ti.max(fn - 2.0 * damping * ti.sqrt(k * m_eff) * v_rel_n, 0.0)

@@ -68,7 +68,7 @@ from ..geometry.mesh import BoundaryKind
 from ..timestep import planned_time_step
 from .edges import EdgeSet, edge_contact_forces
 from .identity import ContactIdentity, touch_rule
-from .penalty import coulomb_friction, mobility, predicted_velocity, reduced_mass
+from .penalty import coulomb_friction, damped_normal_force, mobility, predicted_velocity, reduced_mass
 
 HASH_PRIMES = (73856093, 19349663, 83492791, 48397133)
 
@@ -177,6 +177,8 @@ class SurfaceContact:
     the host reads rebuild once a step and launches the build only when it is due
     (tests/test_rebuild_decision.py: the same bits). max_levels: size levels of the broad phase
     (1: one grid sized for the largest segment, what benchmarks/bench_broad_phase.py compares).
+    damping: viscous damping of every pair, a fraction of its penalty spring's critical damping
+    (contact.penalty.damped_normal_force; 0: none).
     edges: edge-to-edge contact as well (contact.edges; only with a meshed projectile): edges the
     contact.edges.EdgeSet, the projectile faces' reach on the lists longer by its reach, and
     solid_count (N,) the projectile faces on each node's list.
@@ -184,7 +186,8 @@ class SurfaceContact:
 
     def __init__(self, model, identity: ContactIdentity, capacity: int | None, penalty_scale: float,
                  friction: float, margin: float | None = None, device_decision: bool | None = None,
-                 max_levels: int = SIZE_LEVELS, per_node_validity: bool = True, edges: bool = False):
+                 max_levels: int = SIZE_LEVELS, per_node_validity: bool = True, edges: bool = False,
+                 damping: float = 0.0):
         from .. import backend
 
         if not 1 <= max_levels <= MAX_SIZE_LEVELS:
@@ -237,6 +240,7 @@ class SurfaceContact:
         self.capacity = int(capacity)
         self.penalty_scale = float(penalty_scale)
         self.friction = float(friction)
+        self.damping = float(damping)
         s_count = max(self.segment_count, 1)
         self.table_size = 1 << max(10, int(math.ceil(math.log2(2 * s_count))))
         self.seg_conn = ti.Vector.field(4, ti.i32, shape=s_count)
@@ -677,6 +681,11 @@ def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(
     m_eff = reduced_mass(model.node_mass[i_n], mobility(model, i_n), m_s, mobile_s)
     k = sc.penalty_scale * m_eff / (dt * dt)
     fn = k * depth
+    if ti.static(sc.damping > 0.0):
+        v_rel = state.node_vel[i_n]
+        for a in ti.static(range(4)):
+            v_rel -= w[a] * state.node_vel[conn[a]]
+        fn = damped_normal_force(fn, k, m_eff, v_rel.dot(nrm), sc.damping)
     f = fn * nrm
     if ti.static(friction):
         # Coulomb friction against the relative tangential velocity the step would end with

@@ -256,7 +256,8 @@ def _contact(built: BuiltScene) -> list[str]:
     c = built.contact
     return [comment("SSID, MSID, SSTYP (5: everything), MSTYP / FS, FD, DC, VC, VDC, PENCHK, BT, DT / "
                     "SFS, SFM, ... / ISYM, EROSOP, IADJ / SOFT, SOFSCL"),
-            "*CONTACT_ERODING_SINGLE_SURFACE", card([0, 0, 5, 0]), card([c.friction, c.friction, 0.0, 0.0, 0.0]),
+            "*CONTACT_ERODING_SINGLE_SURFACE", card([0, 0, 5, 0]),
+            card([c.friction, c.friction, 0.0, 0.0, 100.0 * c.damping]),
             card([1.0, 1.0]), card([0, 1, 1]), card([1, c.penalty_scale])]
 
 
