@@ -40,6 +40,9 @@ def test_default_ladders_end_on_their_finest_rung():
     names = [r.name for r in yarn.rungs]
     assert yarn.reference == "6x7" and "2x3 one-point" in names and "2x3 rigid mesh" in names
     assert "2x3 rigid mesh" not in [r.name for r in default_ladder(load_config("configs/yu_single_ply.yaml").scene).rungs]
+    # the contact's own knobs; edge contact only where the projectile has edges (the FSP, not the analytic sphere)
+    assert {"2x3 contact step 0.2", "2x3 damping 0.1", "2x3 edge contact"} <= set(names)
+    assert "2x3 edge contact" not in [r.name for r in default_ladder(load_config("configs/yu_single_ply.yaml").scene).rungs]
     chosen = ladder_from_options(load_config(None).scene, ["a:target.element_size_mm=1", "b:"], None)
     assert chosen.reference == "b"
 

@@ -64,10 +64,15 @@ def default_ladder(scene) -> Ladder:
 
     Yarn-level (meso, multiscale): the yarn mesh 2 x 3, 4 x 5, 6 x 7 (the finest, the reference),
     and at 2 x 3 one knob each: the one-point element, f64, half the contact penalty, a
-    time-step safety of 0.5, and the rigid meshed projectile where the scene's is elastic.
+    time-step safety of 0.5, half the contact's step (contact.penetration_limit 0.2: the step
+    of a fast projectile is the contact's, which the safety does not reach), contact damping at
+    0.1 of critical, edge-to-edge contact where the projectile is meshed, and the rigid meshed
+    projectile where the scene's is elastic.
     Macro: the membrane element at 1.0, 0.5 and 0.25 mm (the reference) and, at 0.5 mm, f64, half
     the penalty and a safety of 0.5. A mesh target (its mesh is its deck's) has none: give the
     rungs (``--rung`` or the scene's bench block)."""
+    from ..geometry.projectile import uses_mesh
+
     tgt, p = scene.target, scene.projectile
     if tgt.model == "mesh":
         raise ConfigError([("bench", "a mesh target's mesh is its deck's, so it has no default ladder of meshes; "
@@ -83,7 +88,11 @@ def default_ladder(scene) -> Ladder:
     rungs = [Rung("2x3", coarse), Rung("2x3 one-point", coarse + ("target.meso.formulation=one_point",)),
              Rung("2x3 f64", coarse + ("solver.precision=f64",)),
              Rung("2x3 penalty 0.25", coarse + ("contact.penalty_scale=0.25",)),
-             Rung("2x3 safety 0.5", coarse + ("solver.time_step_safety=0.5",))]
+             Rung("2x3 safety 0.5", coarse + ("solver.time_step_safety=0.5",)),
+             Rung("2x3 contact step 0.2", coarse + ("contact.penetration_limit=0.2",)),
+             Rung("2x3 damping 0.1", coarse + ("contact.damping=0.1",))]
+    if uses_mesh(p):
+        rungs.append(Rung("2x3 edge contact", coarse + ("contact.edge_contact=true",)))
     if not p.rigid:
         rungs.append(Rung("2x3 rigid mesh", coarse + ("projectile.rigid=true", "projectile.representation=mesh")))
     rungs += [Rung("4x5", _mesh(4, 5)), Rung("6x7", _mesh(6, 7))]
