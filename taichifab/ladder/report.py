@@ -76,30 +76,69 @@ def markdown(results: list[RungResult], meta: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+LABEL_PLACES = ((5, 4, "left"), (5, -11, "left"), (-5, 4, "right"), (-5, -11, "right"), (5, 19, "left"),
+                (5, -25, "left"), (-5, 19, "right"), (-5, -25, "right"), (5, 34, "left"), (5, -40, "left"))
+"""Where a rung's label may go (offset in points, alignment), in order: the first that stays in the
+axes and overlaps no label before it (pareto_plot)."""
+
+
 def pareto_plot(path: Path, results: list[RungResult], meta: dict) -> Path:
-    """Error against wall time, log axes, each rung labelled, the Pareto front drawn. The finest
-    rung (error 0) sits on the floor of the error axis, marked."""
+    """Error (%) against wall time, log axes, each rung labelled, the Pareto front drawn. A log axis
+    has no 0: the finest rung (error 0) and any rung that matches it exactly are drawn on a dashed
+    floor line, a third of the smallest error, with a downward marker."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.text import Text
+    from matplotlib.ticker import FuncFormatter, NullFormatter
 
-    errors = [r.error for r in results if r.error > 0 and math.isfinite(r.error)]
-    floor = min(errors) / 3 if errors else 1e-3
+    errors = [100.0 * r.error for r in results if r.error > 0 and math.isfinite(r.error)]
+    floor = min(errors) / 3 if errors else 1e-1
     fig, ax = plt.subplots(figsize=(7, 4.8))
+
+    def shown(r):
+        return 100.0 * r.error if r.error > 0 and math.isfinite(r.error) else floor
+
+    ax.axhline(floor, color="0.6", ls="--", lw=0.8)
+    ax.annotate("error 0 (the finest rung)", (0.01, floor), xycoords=("axes fraction", "data"),
+                textcoords="offset points", xytext=(0, 3), fontsize=7, color="0.4")
     for r in results:
-        e = r.error if r.error > 0 and math.isfinite(r.error) else floor
-        ax.plot(r.wall_time_s, e, "o", color="C3" if r.pareto else "C0", ms=7)
-        label = r.rung + (" (finest)" if r.rung == meta["reference"] else "")
-        ax.annotate(label, (r.wall_time_s, e), textcoords="offset points", xytext=(5, 4), fontsize=8)
+        on_floor = not (r.error > 0 and math.isfinite(r.error))
+        ax.plot(r.wall_time_s, shown(r), "v" if on_floor else "o", color="C3" if r.pareto else "C0", ms=7)
     front = sorted((r for r in results if r.pareto), key=lambda r: r.wall_time_s)
-    ax.plot([r.wall_time_s for r in front], [r.error if r.error > 0 else floor for r in front], "-", color="C3",
-            lw=1, label="Pareto front")
+    ax.plot([r.wall_time_s for r in front], [shown(r) for r in front], "-", color="C3", lw=1, label="Pareto front")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    some = FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else "")  # 2 and 5 of each decade
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(plain)
+        axis.set_minor_formatter(some if axis is ax.xaxis else NullFormatter())
     ax.set_xlabel("wall time of the run's time loop, s")
     what = "residual velocity" if results[0].compared == "residual_velocity_m_s" else "peak deflection"
-    ax.set_ylabel(f"error of the {what} against the finest rung")
+    ax.set_ylabel(f"error of the {what} against the finest rung, %")
+    ax.margins(x=0.2, y=0.1)
+    ax.autoscale_view()
+    renderer = fig.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    taken = []  # the labels' boxes so far, display units: a label goes where it overlaps none
+    for r in results:
+        label = r.rung + (" (finest)" if r.rung == meta["reference"] else "")
+        note = None
+        for dx, dy, align in LABEL_PLACES + LABEL_PLACES[:1]:  # the first again if none is free
+            if note is not None:
+                note.remove()
+            far = abs(dy) > 15  # away from its point: a leader line says whose label it is
+            note = ax.annotate(label, (r.wall_time_s, shown(r)), textcoords="offset points", xytext=(dx, dy),
+                               ha=align, fontsize=8,
+                               arrowprops=dict(arrowstyle="-", lw=0.5, color="0.5", shrinkA=0) if far else None)
+            note.update_positions(renderer)
+            box = Text.get_window_extent(note, renderer)  # the text's own box, not its leader line
+            inside = frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+            if inside and not any(box.overlaps(other) for other in taken):
+                break
+        taken.append(box)
     ax.set_title(f"{meta['scene']} at {meta['velocity_m_s']:g} m/s: what accuracy costs", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
