@@ -248,6 +248,8 @@ class SurfaceContact:
         self.seg_identity = ti.Vector.field(3, ti.i32, shape=s_count)
         self.node_identity = ti.Vector.field(3, ti.i32, shape=n)
         self.seg_group = ti.field(ti.i32, shape=s_count)
+        # 1 when all four corners are free (the penalty's reduced mass needs no mobility then)
+        self.seg_all_free = ti.field(ti.i8, shape=s_count)
         # each segment's own reach: 10 % over its reference radius (stretch) plus its thickest node
         self.seg_bound = ti.field(backend.real, shape=s_count)
         if self.segment_count:
@@ -256,6 +258,8 @@ class SurfaceContact:
             backend.load(self.seg_quad, seg_quad)
             backend.load(self.seg_identity, identity.segment_triples())
             backend.load(self.seg_group, identity.segment_groups())
+            boundary = np.asarray(model.node_boundary_np)[seg_conn]
+            backend.load(self.seg_all_free, np.all(boundary == BoundaryKind.FREE, axis=1).astype(np.int8))
         backend.load(self.node_identity, identity.node_triples())
         self.bucket_count = ti.field(ti.i32, shape=self.table_size)
         self.bucket_start = ti.field(ti.i32, shape=self.table_size + 1)
@@ -668,16 +672,20 @@ def closest_on_quad(p, x0, x1, x2, x3):
 
 
 @ti.func
-def _push(model, state, sc, i_n, conn, w, depth, nrm, dt, friction: ti.template(), on_projectile):
-    """Penalty (and friction) force on node i_n against the segment point with weights w;
+def _push(model, state, sc, i_n, i_e, w, depth, nrm, dt, friction: ti.template(), on_projectile):
+    """Penalty (and friction) force on node i_n against the point of segment i_e with weights w;
     on_projectile: the pair involves the projectile (counted in state.projectile_contacts)."""
+    conn = sc.seg_conn[i_e]
     m_s = 0.0
     h_s = 0.0
-    mobile_s = 0.0
     for a in ti.static(range(4)):
         m_s += w[a] * model.node_mass[conn[a]]
         h_s += w[a] * model.node_half_thickness[conn[a]]
-        mobile_s += w[a] * mobility(model, conn[a])
+    mobile_s = 1.0
+    if sc.seg_all_free[i_e] == 0:  # a clamped or prescribed corner (a flag: one read, not four)
+        mobile_s = 0.0
+        for a in ti.static(range(4)):
+            mobile_s += w[a] * mobility(model, conn[a])
     m_eff = reduced_mass(model.node_mass[i_n], mobility(model, i_n), m_s, mobile_s)
     k = sc.penalty_scale * m_eff / (dt * dt)
     fn = k * depth
@@ -837,7 +845,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                         nrm = (_position(model, state, conn[2]) - x0).cross(
                             _position(model, state, conn[3]) - _position(model, state, conn[1])).normalized()
                     # a shell segment is fabric: the pair is the projectile's when the node is
-                    _push(model, state, sc, i_n, conn, w, best_d[s], nrm, dt, friction,
+                    _push(model, state, sc, i_n, i_e, w, best_d[s], nrm, dt, friction,
                           i_n >= model.fabric_node_count)
             if ti.static(sc.has_solid):
                 if solid_e >= 0:
@@ -846,8 +854,7 @@ def surface_contact_forces(model: ti.template(), state: ti.template(), sc: ti.te
                     if depth > 0.0:
                         if solid_dist > 1e-9 * (h_n + sc.reach):  # else on the face: its normal
                             solid_n = (solid_q - x) / solid_dist if inside else (x - solid_q) / solid_dist
-                        _push(model, state, sc, i_n, sc.seg_conn[solid_e], solid_w, depth, solid_n, dt, friction,
-                              True)
+                        _push(model, state, sc, i_n, solid_e, solid_w, depth, solid_n, dt, friction, True)
 
 
 @ti.func
