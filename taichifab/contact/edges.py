@@ -29,11 +29,12 @@ each side's mass by its weights), with the same Coulomb friction, split over the
 the points' weights: the forces sum to zero, and their work is in the contact work the integrator
 takes.
 
-Broad phase: the fabric edge's first node's candidate list (contact.surface), whose projectile
+Broad phase: the candidate list (contact.surface) of the fabric edge's first node, or of its
+second when the first has no projectile face on it (a clamped node has no list), whose projectile
 faces reach one fabric edge length (and the thickest half thickness) further when edge contact
 is on (SurfaceContact(edges=True)), so every face within touching distance of any point of the
-edge is on that list while the list is valid. Only edges whose first node has a projectile face
-on its list are looked at.
+edge is on either end's list while the list is valid. Only edges with a projectile face on one
+of their nodes' lists are looked at.
 """
 
 import numpy as np
@@ -223,16 +224,21 @@ def _push_edges(model, state, sc, a, b, s, p, q, t, depth, nrm, dt, friction: ti
 @ti.kernel
 def edge_contact_forces(model: ti.template(), state: ti.template(), sc: ti.template(), es: ti.template(),
                         friction: ti.template(), erosion: ti.template()):
-    """The deepest edge pair of every live fabric edge whose first node has a projectile face on
-    its candidate list (module docstring), into node_force_contact."""
+    """The deepest edge pair of every live fabric edge with a projectile face on one of its nodes'
+    candidate lists (module docstring), into node_force_contact."""
     dt = state.dt_prev[None]
     if dt <= 0.0:
         dt = planned_time_step(model, state, False)  # the first step
     for i_edge in range(es.edge_count):
         ends = es.edge_nodes[i_edge]
         a = ends[0]
-        if sc.solid_count[a] > 0 and _edge_alive(state, es, i_edge, erosion):
-            b = ends[1]
+        b = ends[1]
+        # the faces come from one end's list (either reaches the whole edge); the second end's
+        # when the first has none or no list (a clamped node is never gathered)
+        lister = a
+        if sc.solid_count[a] == 0:
+            lister = b
+        if sc.solid_count[lister] > 0 and _edge_alive(state, es, i_edge, erosion):
             xa = state.node_pos[a]
             d1 = state.node_pos[b] - xa
             len1 = d1.norm()
@@ -242,11 +248,12 @@ def edge_contact_forces(model: ti.template(), state: ti.template(), sc: ti.templ
             best_p = -1
             best_q = -1
             best_n = ti.Vector([0.0, 0.0, 1.0])
-            for j in range(sc.candidate_count[a]):
-                i_e = sc.candidates[a, j]
+            x_list = state.node_pos[lister]
+            for j in range(sc.candidate_count[lister]):
+                i_e = sc.candidates[lister, j]
                 if sc.seg_quad[i_e] < 0:
                     sphere = sc.seg_sphere[i_e]
-                    if (xa - ti.Vector([sphere[0], sphere[1], sphere[2]])).norm_sqr() < sphere[3] * sphere[3]:
+                    if (x_list - ti.Vector([sphere[0], sphere[1], sphere[2]])).norm_sqr() < sphere[3] * sphere[3]:
                         f = i_e - es.first_face
                         mask = es.face_mask[f]
                         conn = sc.seg_conn[i_e]
