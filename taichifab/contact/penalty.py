@@ -1,5 +1,7 @@
-"""What every penalty pair of the contact shares: the velocity a node would end its step with, and
-Coulomb friction against the relative tangential velocity of the pair's two points.
+"""What every penalty pair of the contact shares (node-to-segment in contact.surface, edge pairs in
+contact.edges): the pair's reduced mass with clamped and prescribed nodes immovable, its viscous
+damping (contact.damping), the velocity a node would end its step with, and Coulomb friction
+against the relative tangential velocity of the pair's two points.
 
 A pair is two points, each a weighted set of nodes (a node alone; a segment's closest point; a
 point along an edge). Its friction (contact.surface's docstring: against the relative tangential
@@ -22,7 +24,7 @@ def predicted_velocity(model, state, i_n, dt):
     0). dt: the step, s."""
     inv = 0.0
     v = state.node_vel[i_n]
-    if model.node_boundary[i_n] == BoundaryKind.FREE:
+    if mobility(model, i_n) > 0.0:
         inv = 1.0 / model.node_mass[i_n]
         v += state.node_force_int[i_n] * (inv * dt)
     return inv, v
