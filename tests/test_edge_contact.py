@@ -155,3 +155,71 @@ def test_damping_takes_its_share_of_critical_off_the_approach_and_never_pulls():
     added_20 = np.linalg.norm(forces[0.2, 20.0]) - spring
     assert added_10 > 0.0 and abs(added_20 / added_10 - 2.0) < 1e-6
     assert np.linalg.norm(forces[0.2, -1e4]) == 0.0
+
+
+def _quad_thrown_at_the_edge(edges: bool, speed: float = 5.0, steps: int = 1500, penalty_scale: float = 0.5) -> dict:
+    """A free quad whose two 1 mm edges cross the cube's top edge (x = z = 1 mm) at their middles (at y =
+    0.6 and 0.9 mm), 0.15 mm out along the bisector (its half thickness is 0.1 mm), its nodes 0.46 mm
+    off the cube's faces and no node of the cube's edge (y = 0, 0.5, 1 mm) under it: only an edge
+    pair can touch it. Thrown at the cube along -bisector at ``speed`` m/s, frictionless,
+    undamped; ``steps`` central-difference steps with the energy accounts every step. Host data: the
+    quad's velocity along the bisector at the end, m/s, its initial kinetic energy, J, and the sums at
+    the end (kinetic, internal + hourglass, contact work), J, and the largest contact work seen."""
+    from taichifab import backend
+    from taichifab.contact.identity import contact_identity
+    from taichifab.contact.surface import SurfaceContact
+    from taichifab.geometry.mesh import FabricMesh
+    from taichifab.integrator import Integrator
+    from taichifab.verification.harness import solid_model
+    from taichifab.verification.projectile import STEEL_RHO, box_mesh, solid_projectile
+
+    along = np.array([1.0, 0.0, -1.0]) / np.sqrt(2.0)  # the quad's edges cross the cube's edge along this
+    centre = np.array([1.0, 0.0, 1.0]) + 0.15 * BISECTOR
+    nodes_mm = np.array([centre + y * np.array([0.0, 1.0, 0.0]) + s * along
+                         for y, s in ((0.6, -0.5), (0.6, 0.5), (0.9, 0.5), (0.9, -0.5))])
+    wall = FabricMesh(node_position=nodes_mm * MM, node_ply=np.zeros(4, np.int32), node_boundary=np.zeros(4, np.int8),
+                      quad_conn=np.array([[0, 1, 2, 3]], np.int32), quad_ply=np.zeros(1, np.int32),
+                      quad_axis=np.array([[1.0, 0.0]]))
+    model, state, _ = solid_model(solid_projectile(box_mesh((MM, MM, MM), (2, 2, 2)), STEEL_RHO, rigid=False),
+                                  wall=wall)
+    contact = SurfaceContact(model, contact_identity(wall, model.solid_faces, model.node_count), None, penalty_scale,
+                             0.0, margin=2 * MM, edges=edges)
+    v = np.zeros((model.node_count, 3))
+    v[:model.fabric_node_count] = -speed * BISECTOR
+    backend.load(state.node_vel, v)
+    integrator = Integrator(model, state, contact)
+    largest_work = 0.0
+    for _ in range(steps):
+        integrator.forces(want_energy=True)
+        integrator.advance(want_energy=True)
+        largest_work = max(largest_work, abs(float(state.contact_work[None])))
+    mass = model.node_mass.to_numpy()
+    vel = state.node_vel.to_numpy()
+    quad = slice(0, model.fabric_node_count)
+    return dict(quad_speed=float(np.mean(vel[quad] @ BISECTOR)),
+                initial=0.5 * float(mass[quad].sum()) * speed ** 2,
+                kinetic=float(state.part_kinetic.to_numpy().sum()),
+                internal=float(state.part_internal.to_numpy().sum() + state.part_hourglass.to_numpy().sum()),
+                contact_work=float(state.contact_work[None]), largest_work=largest_work,
+                time=float(state.time[None]))
+
+
+def test_an_edge_pair_gives_back_the_energy_it_took():
+    """The quad thrown at the cube's edge, which only an edge pair can see: with edge contact it bounces
+    off (the cube takes its share of the momentum and rings), and once apart the bodies' kinetic and
+    strain energy hold the quad's initial kinetic energy (the penalty is a conservative spring, its
+    force the gradient of k d^2 / 2 along the segments' common perpendicular); without edge contact
+    the quad flies through the corner untouched.
+
+    The contact forces' net work, the account the energy balance reads, is back near nothing once
+    apart; at the default penalty scale (0.5) the trapezoidal work of a pair that enters and leaves
+    within a few steps of its stiff spring (omega dt = sqrt(s)) misses by about 1 % (measured 1.2 %
+    here; a cube corner on a quad, node-to-segment, 0.5 %), and by 0.15 % at s = 0.05."""
+    off = _quad_thrown_at_the_edge(edges=False)
+    assert abs(off["quad_speed"] + 5.0) < 1e-9 and off["largest_work"] == 0.0
+    for scale, work_tolerance in ((0.5, 0.02), (0.05, 0.003)):
+        on = _quad_thrown_at_the_edge(edges=True, steps=2500, penalty_scale=scale)
+        assert on["quad_speed"] > 3.0  # bounced back out along the bisector (4.4 m/s for an elastic collision of the two masses)
+        assert on["largest_work"] > 0.3 * on["initial"]  # the pair took a real share while it acted
+        assert abs(on["contact_work"]) < work_tolerance * on["initial"]
+        assert abs(on["kinetic"] + on["internal"] - on["initial"]) < 5e-3 * on["initial"]
