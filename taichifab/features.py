@@ -27,7 +27,9 @@ class Features:
     has_bending and projectile_kind); force_assembly: 'gather' or 'scatter'; fixed_time_step: a user time step replaces the
     computed one; precision: 'f32' or 'f64'; quad_formulation: 'one_point' (with hourglass
     control) or 'full' (2 x 2 Gauss); deterministic: the sums that threads share are integer
-    (fixed_point.py), so two runs are bit-identical (needs gather assembly).
+    (fixed_point.py), so two runs are bit-identical (needs gather assembly); removes_free_debris:
+    pieces of fabric cut free of the clamp are removed once clear of everything else
+    (solver.free_debris, runloop/debris.py; only with erosion).
     """
 
     has_erosion: bool
@@ -44,6 +46,7 @@ class Features:
     precision: str
     quad_formulation: str = "one_point"
     deterministic: bool = False
+    removes_free_debris: bool = False
 
     @classmethod
     def of(cls, *, precision: str = "f64", projectile_kind: str = "none", has_bending: bool = False,
@@ -63,6 +66,8 @@ class Features:
         from .elements.kinds import check_kinds
 
         check_kinds(self.element_kinds, self.has_bending, self.projectile_kind)
+        if self.removes_free_debris and not self.has_erosion:
+            raise ValueError("free debris removal needs erosion (only erosion cuts fabric free)")
         if self.deterministic and self.force_assembly != "gather":
             raise ValueError("the deterministic mode needs gather force assembly (scatter adds element forces "
                              "atomically, in thread order)")

@@ -115,6 +115,8 @@ def write_result(out_dir: str | Path, result) -> Path:
         a["projectile_hourglass_fraction"] = s.get("projectile_hourglass_fraction", 0.0)
         a["contact_bound_steps"] = s.get("contact_bound_steps", 0)
         a["notes"] = json.dumps(result.notes)
+        if s.get("free_debris_removed") is not None:
+            a["free_debris_removed"] = json.dumps(s["free_debris_removed"])
         hist = h5.create_group("history")
         for name, values in result.history.items():
             hist.create_dataset(name, data=np.asarray(values))

@@ -30,6 +30,8 @@ class State:
     Quads: quad_alive (E,); quad_force (4E, 3) per-corner forces for gather assembly, N;
       quad_failing (E,) failure criterion met this step; quad_fail_time (E,) s (-1 = intact);
       quad_strain_energy (E,) J, written on failure: the energy moved to the eroded account;
+      quad_removal (E,) 1: a quad of free debris the host removes, failing at the next step
+      (solver.free_debris: remove);
       quad_measure (E,) the failure measure of this step, the largest of the element's points
       (failure.py: Pa, or - for a strain criterion), read by the result series; quad_peak_ratio
       (E,) the largest measure over its limit the quad reached in the run, - (damage.py).
@@ -75,6 +77,9 @@ class State:
         self.quad_peak_ratio = ti.field(ti.f32, shape=e) if f.has_erosion else None
         self.quad_strain_energy = ti.field(ti.f64, shape=e) if f.has_erosion else None
         self.node_live_elems = ti.field(ti.i32, shape=n) if f.has_erosion else None
+        # the quads of free debris the host removes (runloop/debris.py): they fail at the next step
+        self.removes_debris = bool(f.removes_free_debris)  # read with ti.static in the element kernels
+        self.quad_removal = ti.field(ti.i8, shape=e) if self.removes_debris else None
         # current positions, kept only for the single-surface contact (read many times per step)
         self.node_pos = ti.Vector.field(3, real, shape=n, layout=aos) if f.has_self_contact else None
         if f.has_self_contact:

@@ -31,4 +31,5 @@ def scene_features(scene, materials: list, projectile: PlacedProjectile) -> Feat
         precision=solver.precision,
         quad_formulation=tgt.meso.formulation if yarns else "one_point",
         deterministic=solver.deterministic,
+        removes_free_debris=solver.free_debris == "remove" and any(mat.strength is not None for mat in materials),
     )

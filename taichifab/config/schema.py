@@ -387,6 +387,12 @@ class Solver(Strict):
         default=0.10, gt=0, le=10,
         description="stop the run when the energy balance error exceeds this fraction of the initial energy")
     early_stop: bool = Field(default=True, description="stop once the projectile has rebounded or perforated")
+    free_debris: Literal["keep", "remove"] = Field(
+        default="keep",
+        description="pieces of fabric cut free of the clamp (no live element joins them to a clamped node): "
+                    "'keep' them flying; 'remove' a piece at the first output sample at which nothing else "
+                    "(fabric, projectile) is within its contact reach, its elements eroding (their strain "
+                    "and kinetic energy to the eroded account; docs/failure.md, free debris)")
 
     @model_validator(mode="after")
     def _deterministic_needs_gather(self):

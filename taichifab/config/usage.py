@@ -69,6 +69,10 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
         add(_set(p, "projectile", {"length_mm", "edge_fillet_mm"}), "a sphere has no length and no edge")
     elif p.shape != "rcc":
         add(_set(p, "projectile", {"edge_fillet_mm"}), "only the rcc's flat nose has an edge fillet")
+    if tgt.clamp is None or tgt.clamp.kind == "free":
+        add(_set(scene.solver, "solver", {"free_debris"}), "nothing is clamped, so nothing is cut free of the clamp")
+    if tgt.model != "mesh" and tgt.fabric.yarn_material.strength_GPa is None:
+        add(_set(scene.solver, "solver", {"free_debris"}), "the yarns have no strength: nothing erodes, nothing is cut free")
     if scene.solver.time_step_us is not None:
         add(_set(scene.solver, "solver", {"time_step_safety"}), "solver.time_step_us fixes the step")
         add(_set(scene.contact, "contact", {"penetration_limit"}), "solver.time_step_us fixes the step")

@@ -91,7 +91,8 @@ def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3
     """Failure flag, energy accounts and force output shared by both formulations. worst, mean:
     the largest and the mean failure measure over the element's points. An element on a yarn
     station of the fibre_stress_gauge criterion (quads.gauge) stores its mean and fails when its
-    station broke at the last step; any other element fails when worst reaches its limit."""
+    station broke at the last step; any other element fails when worst reaches its limit. An
+    element of a free piece the host removes (state.quad_removal) fails whatever its measure."""
     failing = 0
     if ti.static(erosion):
         state.quad_measure[i_e] = ti.cast(worst, ti.f32)
@@ -107,7 +108,10 @@ def finish_element(model, state, quads: ti.template(), i_e, conn, f0, f1, f2, f3
                 reached = quads.gauge.quad_pending[i_e] != 0
         if limit > 0.0 and on_gauge == 0:  # a gauge station's peak is its gauge stress (yarn_gauge.py)
             state.quad_peak_ratio[i_e] = ti.max(state.quad_peak_ratio[i_e], ti.cast(worst / limit, ti.f32))
-        if limit > 0.0 and reached:
+        removed = 0
+        if ti.static(state.removes_debris):  # a piece of free debris the host removes (runloop/debris.py)
+            removed = ti.i32(state.quad_removal[i_e])
+        if (limit > 0.0 and reached) or removed != 0:
             failing = 1
             state.quad_failing[i_e] = ti.i8(1)
             # Energy leaving with the element: its energy at t^{n-1/2}, the last instant its

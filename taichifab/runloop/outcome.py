@@ -144,6 +144,8 @@ class Clearance:
         self._components_alive: int | None = None  # live element count the connectivity is of
         self._attached = np.ones(fabric_node_count, dtype=bool)  # connected to the clamp
         self._load_path = np.ones(fabric_node_count, dtype=bool)  # attached, on an intact yarn
+        self._label = np.zeros(fabric_node_count, dtype=np.int64)  # connected component of each node
+        self._has_clamp = False
 
     def measure(self, quad_alive: np.ndarray, node_alive: np.ndarray, node_x: np.ndarray, node_vz: np.ndarray,
                 centre: np.ndarray, v_proj: float, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -178,6 +180,25 @@ class Clearance:
         self._update_connectivity(quad_alive)
         return self._attached, self._load_path
 
+    def free_pieces(self, quad_alive: np.ndarray) -> list[np.ndarray]:
+        """The live elements of each piece of fabric cut free of the clamp (no live element joins it
+        to a clamped node), (n_i,) element ids each, in the order of their lowest element; none for a
+        mesh without clamped nodes (nothing holds it, so nothing is cut free of it)."""
+        self._update_connectivity(quad_alive)
+        if not self._has_clamp:
+            return []
+        live = np.flatnonzero(quad_alive)
+        first_node = self.mesh.quad_conn[live, 0]
+        free = ~self._attached[first_node]
+        if not free.any():
+            return []
+        quads, labels = live[free], self._label[first_node[free]]
+        order = np.argsort(labels, kind="stable")
+        quads, labels = quads[order], labels[order]
+        cuts = np.flatnonzero(np.diff(labels)) + 1
+        pieces = np.split(quads, cuts)
+        return sorted(pieces, key=lambda q: int(q.min()))
+
     def _update_connectivity(self, quad_alive: np.ndarray) -> None:
         """Nodes connected to a clamped node through live elements, and those of them on a load path."""
         n_alive = int(quad_alive.sum())
@@ -192,7 +213,8 @@ class Clearance:
         cols = np.tile(conn, (1, 4)).ravel()
         graph = coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(nf, nf))
         _, label = connected_components(graph, directed=False)
-        fixed = mesh.node_boundary == BoundaryKind.FIXED
+        fixed = mesh.node_boundary[:nf] == BoundaryKind.FIXED
+        self._label, self._has_clamp = label, bool(fixed.any())
         self._attached = np.isin(label, np.unique(label[fixed])) if fixed.any() else np.ones(nf, bool)
         self._load_path = self._attached & on_intact_yarn(mesh, quad_alive, nf)
         self._components_alive = n_alive

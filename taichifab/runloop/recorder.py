@@ -199,6 +199,11 @@ class Recorder:
         self._attached.fill(1)
         self._load_path.fill(1)
         self._eroded_seen = -1  # elements eroded when the connectivity was last taken (-1: not yet)
+        self.debris = None  # debris.FreeDebris: the scene removes its free pieces once clear
+        if model.features.removes_free_debris:
+            from .debris import FreeDebris
+
+            self.debris = FreeDebris(model, state, self.clearance, shape)
 
     def sample(self, t: float) -> None:
         """Append the sample at time t, s; resets the contact counters the sample consumed. The
@@ -213,6 +218,8 @@ class Recorder:
         position, velocity = v[lay.position].copy(), v[lay.velocity].copy()
         eroded_j, external_j = float(v[lay.eroded]), float(v[lay.external])
         deflection, blocking, ahead = self._footprint(int(v[lay.eroded_count]), eroded_j)
+        if self.debris is not None:
+            self.debris.observe(t, int(v[lay.eroded_count]))
         ke, ie, hg = v[lay.kinetic].copy(), v[lay.internal].copy(), v[lay.hourglass].copy()
         contact_j = -float(v[lay.contact_work])
         total = float(ke.sum() + ie.sum() + hg.sum()) + contact_j + eroded_j

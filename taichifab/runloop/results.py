@@ -64,6 +64,9 @@ class Summary:
     the same for the projectile alone (its hexahedra; 0 for a rigid one); damage_per_ply: each
     ply's damage.PlyDamage.counts at the end (yarns per mechanism, broken primary / secondary,
     the largest slip and end draw-in, m; None for a ply without yarns; None: no yarns at all).
+    free_debris_removed: the free pieces removed (solver.free_debris: remove; runloop/debris.py):
+    pieces, elements, mass_g, kinetic_J at removal, first_time_us and last_time_us (NaN: none); None
+    when the scene keeps its debris.
     """
 
     impact_velocity_m_s: float
@@ -97,6 +100,7 @@ class Summary:
     hourglass_fraction: float = 0.0
     projectile_hourglass_fraction: float = 0.0
     damage_per_ply: list | None = None
+    free_debris_removed: dict | None = None
 
 
 @dataclass
@@ -199,9 +203,9 @@ def _velocity_along(history: History, initial_velocity) -> np.ndarray:
 
 
 def summarise(setup, scene, model, state, arch: str, history: History, tracker: OutcomeTracker,
-              dmg: Damage, wall_time_s: float, surface=None) -> Summary:
+              dmg: Damage, wall_time_s: float, surface=None, debris=None) -> Summary:
     """The :class:`Summary` of a finished run (tracker decided); surface: the
-    contact.surface.SurfaceContact, if any."""
+    contact.surface.SurfaceContact, if any; debris: the run's debris.FreeDebris, if it removes any."""
     m = model
     return Summary(
         impact_velocity_m_s=float(np.linalg.norm(setup.projectile_velocity)),
@@ -237,6 +241,7 @@ def summarise(setup, scene, model, state, arch: str, history: History, tracker: 
         max_overlap_ratio=float(surface.max_overlap_ratio[None]) if surface is not None else 0.0,
         max_overlap_ratio_projectile=(float(surface.max_overlap_ratio_projectile[None])
                                       if surface is not None else 0.0),
+        free_debris_removed=debris.removed.summary() if debris is not None else None,
         hourglass_fraction=hourglass_fraction(history),
         projectile_hourglass_fraction=_peak_ratio(history["energy/projectile/hourglass_J"],
                                                   history["energy/projectile/internal_J"]),

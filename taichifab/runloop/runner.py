@@ -123,7 +123,7 @@ class Runner:
         m, s = self.model, self.state
         dmg = results.damage(m, s, self.damage)
         summary = results.summarise(self.setup, self.scene, m, s, self.arch, self.history, self.tracker, dmg,
-                                    wall_time_s, self.surface)
+                                    wall_time_s, self.surface, self.recorder.debris)
         final = results.final_record(m, s, dmg, self.profiles.taken, self.peak.record())
         return results.RunResult(loaded, self.setup, self.history, final, results.summary_dict(summary),
                                  results.run_notes(self.tracker, self.scene, m, s),
