@@ -194,3 +194,26 @@ def test_defaults_and_the_factory(tmp_path, monkeypatch):
     cmd = run_command(req(120, arch="cuda", images=True), tmp_path, 3)
     assert cmd[1:4] == ["-m", "taichifab", "run"] and "--no-images" not in cmd
     assert cmd[-4:] == ["--arch", "cuda", "--threads", "3"]
+
+
+def test_a_study_finds_the_runs_a_limit_search_stored_under_another_path_to_the_same_scene(tmp_path, monkeypatch):
+    """`taichifab limit configs/rabb_4ply.yaml` stores its request's config as typed; a study names
+    the same scene by its resolved path. Both are one scene: the store lists the marker's velocity
+    for either (the key, checked after, is the physics hash of the resolved scene); a copy of the
+    file's bytes is the same scene too, another scene is not."""
+    from conftest import shipped_config
+
+    scene = Path(shipped_config("rabb_2ply.yaml")).resolve()
+    monkeypatch.chdir(scene.parent.parent)
+    typed = f"{scene.parent.name}/{scene.name}"  # configs/rabb_2ply.yaml, from the repository root
+    store = RunStore(tmp_path)
+    stored = RunRequest(typed, (), 175.0)
+    store.path(stored).mkdir(parents=True)
+    store.put(stored, dict(impact_velocity_m_s=175.0, residual_velocity_m_s=-7.1, perforated=False))
+    assert store.velocities(RunRequest(str(scene), (), 0.0)) == [175.0]
+    copy = tmp_path / "copy.yaml"
+    copy.write_bytes(scene.read_bytes())
+    assert store.velocities(RunRequest(str(copy), (), 0.0)) == [175.0]
+    assert store.get(RunRequest(str(scene), (), 175.0))["residual_velocity_m_s"] == -7.1
+    assert store.velocities(RunRequest(str(scene.parent / "rabb_4ply.yaml"), (), 0.0)) == []
+    assert store.velocities(RunRequest(str(scene), ("target.plies=3",), 0.0)) == []

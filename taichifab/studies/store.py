@@ -77,19 +77,20 @@ class RunStore:
 
     def velocities(self, asked: RunRequest | None = None) -> list[float]:
         """The impact velocities (m/s, sorted, distinct) of the complete runs of this version in
-        the store; with ``asked``, only those whose marker's request has its config, overrides and
-        arch (the velocity aside): the candidates
+        the store; with ``asked``, only those whose marker's request has its overrides and arch and
+        names the same scene file (:func:`same_scene_file`; the velocity aside): the candidates
         :func:`~taichifab.studies.ballistic_limit.stored_outcomes` then checks by key."""
         from .. import __version__
 
-        want = None if asked is None else (asked.config, list(asked.overrides), asked.arch)
+        want = None if asked is None else (list(asked.overrides), asked.arch)
         found = set()
         for marker in sorted(self.runs.glob(f"*/{MARKER}")):
             try:
                 record = json.loads(marker.read_text())
                 request = record["request"]
-                if record.get("taichifab_version") != __version__ or (
-                        want is not None and (request["config"], request["overrides"], request["arch"]) != want):
+                if record.get("taichifab_version") != __version__ or (want is not None and (
+                        (request["overrides"], request["arch"]) != want
+                        or not same_scene_file(request["config"], asked.config))):
                     continue
                 found.add(float(request["velocity_m_s"]))
             except (OSError, ValueError, KeyError, TypeError):
@@ -138,3 +139,19 @@ def request_record(request: RunRequest) -> dict:
     """The request as plain JSON values."""
     return dict(config=request.config, overrides=list(request.overrides), velocity_m_s=float(request.velocity_m_s),
                 arch=request.arch, images=bool(request.images), label=request.label)
+
+
+def same_scene_file(a: str | None, b: str | None) -> bool:
+    """Whether two requests' ``config`` name one scene: the same text (None: the default scene), the
+    same file by two paths (``configs/rabb_4ply.yaml`` from the repository root and the absolute path
+    a study resolves), or two files of the same bytes. The run's key, checked after this, still
+    decides whether a stored run is the run asked for (the physics hash of the resolved scene)."""
+    if a == b:
+        return True
+    if a is None or b is None:
+        return False
+    pa, pb = Path(a), Path(b)
+    try:
+        return pa.resolve() == pb.resolve() or pa.read_bytes() == pb.read_bytes()
+    except OSError:
+        return False
