@@ -150,3 +150,15 @@ def test_a_run_still_in_contact_at_the_end_is_neither_perforated_nor_stopped():
     perf, stopped, undecided = _outcome_masks(runs)
     assert perf.tolist() == [True, False, False, False] and stopped.tolist() == [False, True, True, False]
     assert undecided.tolist() == [False, False, False, True]
+
+
+def test_interval_bars_are_never_negative_when_the_interval_is_pinned_at_the_value():
+    import numpy as np
+
+    from taichifab.studies.report_plots import interval_bars
+
+    v = np.array([103.97000000000001, 100.0, 150.0])
+    bars = interval_bars(v, [(103.9700000000213, 108.4870210427279), None, (140.0, 155.0)])
+    assert bars.shape == (2, 3) and np.all(bars >= 0.0)
+    assert bars[0, 0] == 0.0 and abs(bars[1, 0] - 4.517021) < 1e-5
+    assert np.allclose(bars[:, 1], 0.0) and np.allclose(bars[:, 2], [10.0, 5.0])

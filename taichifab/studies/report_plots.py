@@ -195,10 +195,18 @@ def vbl_vs_plies(cells: list[CellResult]):
     return fig
 
 
+def interval_bars(v, intervals) -> np.ndarray:
+    """(2, n) errorbar lengths below and above each value v (n,) m/s of its interval (lo, hi), m/s
+    (None: no bar), never negative: a bootstrap interval pinned at V0 can sit a round-off above
+    the fit's own value (103.9700000000213 against 103.97000000000001), which matplotlib refuses."""
+    err = np.array([[v[i] - ci[0], ci[1] - v[i]] if ci else [0.0, 0.0] for i, ci in enumerate(intervals)],
+                   dtype=float).reshape(-1, 2).T
+    return np.maximum(err, 0.0)
+
+
 def _limit_series(ax, x, series, label: str, colour: str) -> None:
     v = np.array([_limit_velocity(c)[0] for c in series], dtype=float)
-    err = np.array([[v[i] - ci[0], ci[1] - v[i]] if ci else [0.0, 0.0]
-                    for i, ci in enumerate(_limit_velocity(c)[1] for c in series)]).T
+    err = interval_bars(v, [_limit_velocity(c)[1] for c in series])
     ax.plot(x, v, "-o", color=colour, lw=1.5, label=f"{label}: V_bl")
     ax.errorbar(x, v, yerr=err, fmt="none", ecolor=colour, capsize=4)
     for key, marker in (("v0_m_s", "v"), ("v100_m_s", "^")):
