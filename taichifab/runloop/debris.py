@@ -123,15 +123,15 @@ class FreeDebris:
         """At the output sample at time t, s, with ``eroded_count`` elements eroded so far: flag the
         clear free pieces' live elements for removal at the next step; returns how many pieces
         were flagged. Nothing is read from the device until an element has eroded, nor while no
-        free piece was found and nothing eroded since."""
+        free piece was found and nothing eroded since; the live elements are the connectivity's
+        the recorder refreshed at this sample after an erosion (outcome.Clearance)."""
         from .. import backend
 
         if eroded_count == 0 or (eroded_count == self._eroded_seen and not self._pieces_seen):
             return 0
         self._eroded_seen = eroded_count
         m, s = self.model, self.state
-        quad_alive = s.quad_alive.to_numpy().astype(bool)[:m.quad_count]
-        pieces = self.clearance.free_pieces(quad_alive)
+        pieces = self.clearance.free_pieces()  # the connectivity the recorder took at this sample
         self._pieces_seen = bool(pieces)
         if not pieces:
             return 0

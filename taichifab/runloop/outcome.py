@@ -146,6 +146,7 @@ class Clearance:
         self._load_path = np.ones(fabric_node_count, dtype=bool)  # attached, on an intact yarn
         self._label = np.zeros(fabric_node_count, dtype=np.int64)  # connected component of each node
         self._has_clamp = False
+        self._quad_alive: np.ndarray | None = None  # the live elements the connectivity is of
 
     def measure(self, quad_alive: np.ndarray, node_alive: np.ndarray, node_x: np.ndarray, node_vz: np.ndarray,
                 centre: np.ndarray, v_proj: float, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -180,12 +181,16 @@ class Clearance:
         self._update_connectivity(quad_alive)
         return self._attached, self._load_path
 
-    def free_pieces(self, quad_alive: np.ndarray) -> list[np.ndarray]:
+    def free_pieces(self, quad_alive: np.ndarray | None = None) -> list[np.ndarray]:
         """The live elements of each piece of fabric cut free of the clamp (no live element joins it
         to a clamped node), (n_i,) element ids each, in the order of their lowest element; none for a
-        mesh without clamped nodes (nothing holds it, so nothing is cut free of it)."""
-        self._update_connectivity(quad_alive)
-        if not self._has_clamp:
+        mesh without clamped nodes (nothing holds it, so nothing is cut free of it). quad_alive
+        None: the live elements of the last connectivity taken (the recorder takes it at every
+        sample after an erosion, so the device is not read again)."""
+        if quad_alive is not None:
+            self._update_connectivity(quad_alive)
+        quad_alive = self._quad_alive
+        if not self._has_clamp or quad_alive is None:
             return []
         live = np.flatnonzero(quad_alive)
         first_node = self.mesh.quad_conn[live, 0]
@@ -215,6 +220,7 @@ class Clearance:
         _, label = connected_components(graph, directed=False)
         fixed = mesh.node_boundary[:nf] == BoundaryKind.FIXED
         self._label, self._has_clamp = label, bool(fixed.any())
+        self._quad_alive = quad_alive.copy()
         self._attached = np.isin(label, np.unique(label[fixed])) if fixed.any() else np.ones(nf, bool)
         self._load_path = self._attached & on_intact_yarn(mesh, quad_alive, nf)
         self._components_alive = n_alive
