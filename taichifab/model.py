@@ -26,11 +26,14 @@ from .homogenise import MembraneProps
 class ContactParams:
     """friction: Coulomb coefficient, -; penalty_scale: k = scale m / dt^2, -; penetration_limit:
     the largest penetration aimed at, a fraction of the contact thickness (None: the step is not
-    bounded by the contact; timestep.contact_step_length)."""
+    bounded by the contact; timestep.contact_step_length); step_bound: 'projectile' or 'pairs'
+    (the single-surface contact's pairs bound the step too, and the step grows at most
+    timestep.PAIR_BOUND_STEP_GROWTH a step)."""
 
     friction: float
     penalty_scale: float
     penetration_limit: float | None = None
+    step_bound: str = "projectile"
 
 
 def block_types() -> dict:
@@ -62,7 +65,8 @@ class Model:
       projectile_mass kg; solid_faces (F, 4) a meshed projectile's surface for the contact;
       moving_node_count: nodes the central-difference update moves (a rigid body places its own).
     Solver constants: time_step_safety -, fixed_time_step s (0 = computed), contact params;
-      contact_step_length m (0: none): the step is at most this over the projectile's speed.
+      contact_step_length m (0: none): the step is at most this over the projectile's speed;
+      step_growth_limit (0: none): the most a step may exceed the last by, a ratio (contact.step_bound pairs).
     Strength: quad_strength_factor_np (E,) each quad's strength over its material's (stochastic
       yarn strength), or None.
     """
@@ -105,9 +109,11 @@ class Model:
         self.quad_mass_np = quad_plan_.mass if quad_plan_ else np.zeros(0)
         self.hex_reference = hex_reference(solid.mesh.nodes, solid.mesh.hexes) if solid is not None else None
         self._load_nodes(mesh, quad_plan_, solid_nodes)
-        from .timestep import contact_step_length
+        from .timestep import PAIR_BOUND_STEP_GROWTH, contact_step_length
         self.contact_step_length = (contact_step_length(contact, self.node_half_thickness_np[:mesh.node_count])
                                     if has_projectile and features.has_contact else 0.0)
+        self.step_growth_limit = (PAIR_BOUND_STEP_GROWTH if self.contact_step_length > 0.0 and contact is not None
+                                  and contact.step_bound == "pairs" and features.has_self_contact else 0.0)
 
         self.quads = self.hinges = self.hexes = self.rigid_body = None
         builders = dict(membrane_quad=lambda: self._quad_block(quad_plan_, features),

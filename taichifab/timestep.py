@@ -18,6 +18,17 @@ one-point hexahedra' hourglass modes moves some nodes faster than its centre. L 
 projectile's velocity at the end of each step (``advance_clock``), so every kernel of the next
 step reads the same step. It binds only while the projectile is fast for the mesh: on the 2 x 3
 yarn mesh (h_min 17.2 um, element step 28.6 ns) from about 100 m/s.
+
+The projectile's speed is not the fastest approach once the fabric moves: a node thrown between
+the projectile and the next yarns, or a broken yarn's end snapping back, can strike at several
+times it. With ``contact.step_bound: pairs`` every pair of the single-surface contact in contact
+also bounds the step it is in (contact.surface._push, an atomic min into ``state.dt_contact``
+before the update reads it): dt <= fraction x (h_node + h_segment) / v_approach, v_approach the
+pair's normal closing speed, fraction = penetration_limit / (1 + 1/sqrt(s))
+(:func:`pair_step_fraction`). It reacts in the step in which the pair is first found touching,
+so it bounds the spring's compression (the 1/sqrt(s) part), not the first step's entry. The
+step then grows back by at most :data:`PAIR_BOUND_STEP_GROWTH` a step (the pair springs are
+stiffened by a short step).
 """
 
 
@@ -29,6 +40,18 @@ from .backend import ti
 
 HUGE_TIME_STEP = 1.0  # s; "no element has reported a stable step yet"
 
+PAIR_BOUND_STEP_GROWTH = 1.1
+"""The most a step may exceed the one before, a ratio, while the contact's pairs bound the step
+(contact.step_bound: pairs). A pair's penalty spring is s m / dt_prev^2: after a short step it is
+stiff, and a step that jumped straight back up would take it past its stability limit
+(omega dt = sqrt(s) dt / dt_prev < 2; the first try, without a cap, went unstable within 14 us)."""
+
+
+def pair_step_fraction(penalty_scale: float, penetration_limit: float) -> float:
+    """penetration_limit / (1 + 1/sqrt(s)), -: the step times the approach speed, as a fraction of
+    the contact thickness it may close, that keeps the penetration within the limit."""
+    return float(penetration_limit / (1.0 + 1.0 / math.sqrt(penalty_scale)))
+
 
 def contact_step_length(contact, fabric_half_thickness: np.ndarray) -> float:
     """L, m (0.0: no contact bound on the step) for model.ContactParams ``contact`` (None: no
@@ -39,7 +62,7 @@ def contact_step_length(contact, fabric_half_thickness: np.ndarray) -> float:
     h = h[h > 0.0]
     if h.size == 0:
         return 0.0
-    return float(contact.penetration_limit / (1.0 + 1.0 / math.sqrt(contact.penalty_scale)) * h.min())
+    return pair_step_fraction(contact.penalty_scale, contact.penetration_limit) * float(h.min())
 
 
 @ti.func
@@ -49,6 +72,9 @@ def planned_time_step(model: ti.template(), state: ti.template(), fixed: ti.temp
     dt = state.dt_stable[None] * model.time_step_safety
     if ti.static(model.contact_step_length > 0.0):
         dt = ti.min(dt, state.dt_contact[None])
+    if ti.static(model.step_growth_limit > 0.0):
+        if state.dt_prev[None] > 0.0:
+            dt = ti.min(dt, model.step_growth_limit * state.dt_prev[None])
     if ti.static(fixed):
         dt = model.fixed_time_step
     return dt

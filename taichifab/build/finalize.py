@@ -48,7 +48,7 @@ def _model(built: BuiltScene):
         projectile=body if isinstance(body, RigidShape) else None,
         solid=body if isinstance(body, SolidProjectile) else None,
         contact=ContactParams(built.contact.friction, built.contact.penalty_scale,
-                              built.contact.penetration_limit),
+                              built.contact.penetration_limit, built.contact.step_bound),
         time_step_safety=sv.time_step_safety, fixed_time_step=sv.fixed_time_step, bending_scale=sv.bending_scale,
         hourglass_out_of_plane=sv.hourglass_out_of_plane,
         quad_strength_factor=built.strength.quad_factor if built.strength is not None else None)
@@ -60,8 +60,11 @@ def _surface(built: BuiltScene, model):
         return None
     from ..contact.identity import contact_identity
     from ..contact.surface import SurfaceContact
+    from ..timestep import pair_step_fraction
 
     c = built.contact
     identity = contact_identity(built.mesh, model.solid_faces, model.node_count)
+    pair_step = (pair_step_fraction(c.penalty_scale, c.penetration_limit)
+                 if model.step_growth_limit > 0.0 and model.fixed_time_step == 0.0 else 0.0)
     return SurfaceContact(model, identity, c.candidates_per_node, c.penalty_scale, c.friction, c.search_margin,
-                          edges=c.edge_contact, damping=c.damping)
+                          edges=c.edge_contact, damping=c.damping, pair_step_fraction=pair_step)

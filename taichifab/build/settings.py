@@ -39,7 +39,8 @@ class ContactSettings:
     (None: from the mesh); penetration_limit: the largest penetration aimed at, a fraction of the
     contact thickness, that bounds the time step (None: no bound); edge_contact: a meshed
     projectile's edges against the fabric's edges too (contact.edges); damping: the
-    pairs' viscous damping, a fraction of critical (contact.penalty.damped_normal_force). Who may touch whom is the
+    pairs' viscous damping, a fraction of critical (contact.penalty.damped_normal_force); step_bound:
+    'projectile' or 'pairs', what the penetration bound on the step reads (timestep.py). Who may touch whom is the
     contact identity (contact.identity), made in build.finalize once the projectile's faces are
     numbered.
     """
@@ -51,6 +52,7 @@ class ContactSettings:
     penetration_limit: float | None = None
     edge_contact: bool = False
     damping: float = 0.0
+    step_bound: str = "projectile"
 
 
 def solver_settings(scene) -> SolverSettings:
@@ -71,4 +73,5 @@ def contact_settings(scene) -> ContactSettings:
     return ContactSettings(
         friction=c.friction, penalty_scale=c.penalty_scale, candidates_per_node=c.candidates_per_node,
         search_margin=None if c.search_margin_mm is None else c.search_margin_mm * 1e-3,
-        penetration_limit=c.penetration_limit, edge_contact=c.edge_contact, damping=c.damping)
+        penetration_limit=c.penetration_limit, edge_contact=c.edge_contact, damping=c.damping,
+        step_bound=c.step_bound)

@@ -64,7 +64,7 @@ class LoadedScene:
 
 
 OFF_BY_DEFAULT = {"target": {"mesh_file": None, "parts": None, "meso.strength_statistics": "none"},
-                  "contact": {"edge_contact": False, "damping": 0.0},
+                  "contact": {"edge_contact": False, "damping": 0.0, "step_bound": "projectile"},
                   "solver": {"free_debris": "keep"},
                   "output": {"d3plot": False, "xdmf": False, "image_size": [1600, 1000],
                              "damage": {"pull_out_pitch_fraction": 0.5, "slip_pitch_fraction": 0.25}}}

@@ -331,6 +331,16 @@ class Contact(Strict):
                     "then the penalty spring compresses v dt / sqrt(penalty_scale) more); binds only while the "
                     "projectile is fast for the mesh; null = the element step alone "
                     "(docs/hard_cases.md, penetration)")
+    step_bound: Literal["projectile", "pairs"] = Field(
+        default="projectile",
+        description="what the penetration bound on the step (penetration_limit) reads: 'projectile', the "
+                    "projectile's speed (the fastest approach at first touch); 'pairs', besides it, the normal "
+                    "approach speed of every pair in contact of the single-surface contact, each held to "
+                    "penetration_limit of its own contact thickness, so that a fabric node thrown against the "
+                    "projectile or the next ply faster than the projectile moves is held too (shorter steps "
+                    "wherever fabric strikes fabric fast); experimental: it holds a fast node of a single or "
+                    "few plies, but goes unstable in a stack pressed together (docs/hard_cases.md, the pairs' "
+                    "step bound)")
     damping: float = Field(
         default=0.0, ge=0, le=1,
         description="viscous damping of each penalty pair of the single-surface contact (fabric on fabric, "
@@ -352,6 +362,13 @@ class Contact(Strict):
         default=None, gt=0, le=10,
         description="broad-phase margin, mm; lists are rebuilt when a node moved half of it; "
                     "null = twice the largest contact half thickness")
+
+    @model_validator(mode="after")
+    def _pairs_bound_needs_a_limit(self):
+        if self.step_bound == "pairs" and self.penetration_limit is None:
+            raise ValueError("step_bound: pairs holds each pair to contact.penetration_limit of its thickness, "
+                             "but penetration_limit is null: set it (e.g. 0.4) or use step_bound: projectile")
+        return self
 
 
 class Solver(Strict):

@@ -75,7 +75,7 @@ def unread_keys(scene: Scene) -> list[tuple[str, str]]:
         add(_set(scene.solver, "solver", {"free_debris"}), "the yarns have no strength: nothing erodes, nothing is cut free")
     if scene.solver.time_step_us is not None:
         add(_set(scene.solver, "solver", {"time_step_safety"}), "solver.time_step_us fixes the step")
-        add(_set(scene.contact, "contact", {"penetration_limit"}), "solver.time_step_us fixes the step")
+        add(_set(scene.contact, "contact", {"penetration_limit", "step_bound"}), "solver.time_step_us fixes the step")
     return out
 
 

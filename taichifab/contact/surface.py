@@ -178,7 +178,8 @@ class SurfaceContact:
     (tests/test_rebuild_decision.py: the same bits). max_levels: size levels of the broad phase
     (1: one grid sized for the largest segment, what benchmarks/bench_broad_phase.py compares).
     damping: viscous damping of every pair, a fraction of its penalty spring's critical damping
-    (contact.penalty.damped_normal_force; 0: none).
+    (contact.penalty.damped_normal_force; 0: none). pair_step_fraction: contact.step_bound
+    pairs, each pair in contact bounds the step (timestep.py; 0: off, the projectile's speed alone).
     edges: edge-to-edge contact as well (contact.edges; only with a meshed projectile): edges the
     contact.edges.EdgeSet, the projectile faces' reach on the lists longer by its reach, and
     solid_count (N,) the projectile faces on each node's list.
@@ -187,7 +188,7 @@ class SurfaceContact:
     def __init__(self, model, identity: ContactIdentity, capacity: int | None, penalty_scale: float,
                  friction: float, margin: float | None = None, device_decision: bool | None = None,
                  max_levels: int = SIZE_LEVELS, per_node_validity: bool = True, edges: bool = False,
-                 damping: float = 0.0):
+                 damping: float = 0.0, pair_step_fraction: float = 0.0):
         from .. import backend
 
         if not 1 <= max_levels <= MAX_SIZE_LEVELS:
@@ -241,6 +242,7 @@ class SurfaceContact:
         self.penalty_scale = float(penalty_scale)
         self.friction = float(friction)
         self.damping = float(damping)
+        self.pair_step_fraction = float(pair_step_fraction)
         s_count = max(self.segment_count, 1)
         self.table_size = 1 << max(10, int(math.ceil(math.log2(2 * s_count))))
         self.seg_conn = ti.Vector.field(4, ti.i32, shape=s_count)
@@ -721,6 +723,15 @@ def _push(model, state, sc, i_n, i_e, w, depth, nrm, dt, friction: ti.template()
     for a in ti.static(range(4)):
         add_contact_force(state, conn[a], -w[a] * f)
     h_n = model.node_half_thickness[i_n]
+    if ti.static(sc.pair_step_fraction > 0.0):
+        # contact.step_bound: pairs -- this pair's closing speed bounds the step the update is
+        # about to take (timestep.py): nrm points from the segment to the node
+        closing = state.node_vel[i_n]
+        for a in ti.static(range(4)):
+            closing -= w[a] * state.node_vel[conn[a]]
+        approach = -closing.dot(nrm)
+        if approach > 0.0:
+            ti.atomic_min(state.dt_contact[None], sc.pair_step_fraction * (h_n + h_s) / approach)
     if h_n + h_s > 0.0:
         ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
         ti.atomic_max(state.sample_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))

@@ -51,9 +51,11 @@ def _prescribed_model(mesh, material, arch: str, precision: str, self_contact: b
 
 
 def solid_model(solid, arch: str = "cpu", precision: str = "f64", wall=None, penalty_scale: float | None = None,
-                time_step_safety: float = 0.9, fixed_time_step: float | None = None):
+                time_step_safety: float = 0.9, fixed_time_step: float | None = None,
+                penetration_limit: float | None = None, step_bound: str = "projectile"):
     """(model, state, integrator) of a projectile alone, or against ``wall`` (a FabricMesh);
-    ``penalty_scale`` None: the solver's default."""
+    ``penalty_scale`` None: the solver's default; ``penetration_limit`` and ``step_bound`` the
+    contact's bound on the step (contact.penetration_limit, contact.step_bound; None: no bound)."""
     if penalty_scale is None:
         penalty_scale = default_penalty_scale()
     from .. import backend
@@ -75,7 +77,8 @@ def solid_model(solid, arch: str = "cpu", precision: str = "f64", wall=None, pen
     features = Features.of(has_contact=wall is not None, has_self_contact=wall is not None, projectile_kind=kind,
                            fixed_time_step=fixed_time_step is not None, precision=precision)
     model = build_model(mesh, [material], features, hourglass_coefficient=0.05, solid=solid,
-                        contact=ContactParams(0.0, penalty_scale), time_step_safety=time_step_safety,
+                        contact=ContactParams(0.0, penalty_scale, penetration_limit, step_bound),
+                        time_step_safety=time_step_safety,
                         fixed_time_step=fixed_time_step)
     state = State(model)
     surface = None
@@ -83,6 +86,9 @@ def solid_model(solid, arch: str = "cpu", precision: str = "f64", wall=None, pen
         from ..contact.identity import contact_identity
         from ..contact.surface import SurfaceContact
 
+        from ..timestep import pair_step_fraction
+
+        pairs = pair_step_fraction(penalty_scale, penetration_limit) if model.step_growth_limit > 0.0 else 0.0
         surface = SurfaceContact(model, contact_identity(mesh, model.solid_faces, model.node_count), None,
-                                 penalty_scale, 0.0)
+                                 penalty_scale, 0.0, pair_step_fraction=pairs)
     return model, state, Integrator(model, state, surface)

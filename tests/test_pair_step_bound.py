@@ -1,0 +1,108 @@
+"""contact.step_bound: pairs (timestep.py): every pair in contact bounds the step it is in by
+penetration_limit / (1 + 1/sqrt(s)) x its contact thickness / its closing speed, and the step then
+grows back at most PAIR_BOUND_STEP_GROWTH a step. On the elastic 1 mm steel cube of
+verification.harness.solid_model and one free fabric quad (h = 0.1 mm) pressed into its top face
+and thrown at it, the cube at rest: the projectile's speed, what the default bound reads, is 0."""
+
+import numpy as np
+import pytest
+
+MM = 1e-3
+LIMIT, SCALE = 0.4, 0.5
+
+
+def _quad_into_the_cube(step_bound: str, speed: float, depth_mm: float = 0.02):
+    """The cube [0, 1 mm]^3 (elastic, 2 x 2 x 2) and a flat free quad over its top face, its nodes
+    ``depth_mm`` into contact (half thickness 0.1 mm) and moving down at ``speed`` m/s; every face
+    on every node's list (2 mm margin). (model, state, integrator, contact)."""
+    from taichifab import backend
+    from taichifab.contact.identity import contact_identity
+    from taichifab.contact.surface import SurfaceContact
+    from taichifab.geometry.mesh import FabricMesh
+    from taichifab.integrator import Integrator
+    from taichifab.timestep import pair_step_fraction
+    from taichifab.verification.harness import solid_model
+    from taichifab.verification.projectile import STEEL_RHO, box_mesh, solid_projectile
+
+    z = 1.0 + 0.1 - depth_mm
+    nodes = np.array([[0.3, 0.3, z], [0.7, 0.3, z], [0.7, 0.7, z], [0.3, 0.7, z]]) * MM
+    wall = FabricMesh(node_position=nodes, node_ply=np.zeros(4, np.int32), node_boundary=np.zeros(4, np.int8),
+                      quad_conn=np.array([[0, 1, 2, 3]], np.int32), quad_ply=np.zeros(1, np.int32),
+                      quad_axis=np.array([[1.0, 0.0]]))
+    model, state, _ = solid_model(solid_projectile(box_mesh((MM, MM, MM), (2, 2, 2)), STEEL_RHO, rigid=False),
+                                  wall=wall, penalty_scale=SCALE, penetration_limit=LIMIT, step_bound=step_bound)
+    pairs = pair_step_fraction(SCALE, LIMIT) if model.step_growth_limit > 0.0 else 0.0
+    contact = SurfaceContact(model, contact_identity(wall, model.solid_faces, model.node_count), None, SCALE, 0.0,
+                             margin=2 * MM, pair_step_fraction=pairs)
+    v = np.zeros((model.node_count, 3))
+    v[:model.fabric_node_count, 2] = -speed
+    backend.load(state.node_vel, v)
+    return model, state, Integrator(model, state, contact), contact
+
+
+def test_a_pair_closing_faster_than_the_projectile_bounds_the_step_by_its_own_thickness():
+    """Thrown at 500 m/s into the resting cube: the default bound sees a projectile at rest and
+    leaves the step to the elements; with pairs the four node-to-face pairs set it to
+    fraction x h_node / 500 m/s (a face has no thickness), the step the update then takes."""
+    from taichifab.timestep import HUGE_TIME_STEP, pair_step_fraction
+
+    speed = 500.0
+    _, state, integrator, _ = _quad_into_the_cube("projectile", speed)
+    integrator.forces()
+    assert float(state.dt_contact[None]) == HUGE_TIME_STEP
+    integrator.advance()
+    element_step = float(state.dt[None])
+
+    model, state, integrator, contact = _quad_into_the_cube("pairs", speed)
+    assert model.step_growth_limit > 1.0 and contact.pair_step_fraction == pytest.approx(pair_step_fraction(SCALE, LIMIT))
+    integrator.forces()
+    expected = pair_step_fraction(SCALE, LIMIT) * 0.1 * MM / speed
+    assert expected < 0.7 * element_step  # the test means something: the pairs bind
+    assert float(state.dt_contact[None]) == pytest.approx(expected, rel=1e-9)
+    integrator.advance()
+    assert float(state.dt[None]) == pytest.approx(expected, rel=1e-9)
+
+
+def test_after_a_short_step_the_step_grows_back_at_most_the_cap_a_step():
+    """Pressed in at 2000 m/s (a step of 1/8 of the element step), then the quad sent away at
+    500 m/s: once no pair closes, the step climbs back to the element step by at most
+    PAIR_BOUND_STEP_GROWTH a step (a spring stiffened by the short step, s m / dt_prev^2, would be
+    unstable after a jump)."""
+    from taichifab import backend
+    from taichifab.timestep import PAIR_BOUND_STEP_GROWTH
+
+    _, state, integrator, _ = _quad_into_the_cube("pairs", 2000.0)
+    integrator.step()
+    short = float(state.dt[None])
+    v = state.node_vel.to_numpy()
+    v[:4] = [0.0, 0.0, 500.0]
+    backend.load(state.node_vel, v)
+    steps = [short]
+    for _ in range(30):
+        integrator.step()
+        steps.append(float(state.dt[None]))
+    ratios = np.array(steps[1:]) / np.array(steps[:-1])
+    assert ratios.max() <= PAIR_BOUND_STEP_GROWTH * (1 + 1e-6)
+    assert ratios.max() >= PAIR_BOUND_STEP_GROWTH * (1 - 1e-6)  # it did climb at the cap
+    assert steps[-1] > 4.0 * short  # on its way back up (the cube, struck, still rings against the quad)
+
+
+def test_step_bound_pairs_without_a_penetration_limit_is_refused_naming_both_keys():
+    from taichifab.config import load_config
+    from taichifab.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        load_config(None, ["contact.step_bound=pairs", "contact.penetration_limit=null"])
+    assert "step_bound" in str(err.value) and "penetration_limit" in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        load_config(None, ["contact.step_bound=nearest"])
+    assert "step_bound" in str(err.value) and "pairs" in str(err.value)
+
+
+def test_the_key_at_its_default_keeps_every_stored_run_valid():
+    """The physics hash leaves the key out at its default (config.loader.OFF_BY_DEFAULT)."""
+    from taichifab.config import load_config
+
+    default, explicit = load_config(None), load_config(None, ["contact.step_bound=projectile"])
+    assert default.physics_hash == explicit.physics_hash
+    assert load_config(None, ["contact.step_bound=pairs"]).physics_hash != default.physics_hash
