@@ -10,7 +10,8 @@ handler launching its own kernels:
   -> blocks after the update (the rigid meshed projectile, rigid_body.py) -> contact travel ->
   analytic projectile and clock.
 dt^{n+1/2} = safety * min_e(L_e / c_e) at x^n (or the fixed step), at most the contact's penetration
-bound L / |v_projectile| (timestep.py), the quads' part lowered by the
+bound L / |v_projectile| (timestep.py; with contact.step_bound pairs also the bound of the fastest
+closing pairs, the step growing back at most 10 % a step), the quads' part lowered by the
 bending hinges' highest frequency to 2 / sqrt(omega_m^2 + omega_b^2) (elements/hinge.py). In the deterministic mode
 (solver.deterministic) the shared sums go to integer accumulators (fixed_point.py): the forces
 are settled after the contact handlers, the energy accounts after each energy step. Energies are evaluated at
@@ -31,7 +32,8 @@ from .fixed_point import (FORCE_UNIT_N, add_energy, add_part, from_fixed, set_pa
 from .geometry.mesh import BoundaryKind
 from .model import Model, block_types
 from .state import State
-from .timestep import HUGE_TIME_STEP, gather_projectile_node_speed, planned_time_step, set_contact_step
+from .timestep import (HUGE_TIME_STEP, free_time_step, gather_projectile_node_speed, planned_time_step,
+                       set_contact_step)
 
 
 @ti.kernel
@@ -123,6 +125,9 @@ def advance_clock(model: ti.template(), state: ti.template(), fixed: ti.template
         if ti.static(not fixed and model.contact_step_length > 0.0):
             if dt_new < state.dt_stable[None] * model.time_step_safety:
                 state.contact_bound_steps[None] += 1
+        if ti.static(model.step_growth_limit > 0.0):  # contact.step_bound: pairs (timestep.py)
+            state.dt_free_prev[None] = free_time_step(model, state)
+            state.dt_pairs[None] = HUGE_TIME_STEP
         state.time[None] += ti.f64(dt_new)
         state.dt[None] = dt_new
         state.dt_prev[None] = dt_new

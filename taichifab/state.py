@@ -39,7 +39,8 @@ class State:
       accumulated; projectile_force_last (3,) N of the last completed step.
     Clock: time (f64) s; dt, dt_prev, dt_stable s; step; dt_ratio_max (fixed step / stable);
     dt_contact s, the contact's bound on the next step, contact_bound_steps (steps it set) and
-    projectile_node_speed m/s (timestep.py).
+    projectile_node_speed m/s; with contact.step_bound pairs, dt_pairs s (the pairs' bound on this
+    step) and dt_free_prev s (the step before without it) (timestep.py).
     Energy accounts, f64, J: part_kinetic, part_internal, part_hourglass (P parts: plies then
       projectile; filled on energy steps only); part_momentum (P, 3) momentum at t^n, kg m/s;
       contact_work (work done by contact forces on all bodies, cumulative), friction_work
@@ -101,6 +102,10 @@ class State:
         self.dt_contact = ti.field(real, shape=())  # the contact's bound on the next step (timestep.py)
         self.contact_bound_steps = ti.field(ti.i32, shape=())  # steps the contact's bound set
         self.projectile_node_speed = ti.field(real, shape=())  # its fastest node's speed this step, m/s
+        # contact.step_bound: pairs -- the pairs' bound on this step and the free step before (timestep.py)
+        pairs = getattr(model, "step_growth_limit", 0.0) > 0.0
+        self.dt_pairs = ti.field(real, shape=()) if pairs else None
+        self.dt_free_prev = ti.field(real, shape=()) if pairs else None
         self._contact_step_length = float(getattr(model, "contact_step_length", 0.0))
         self.dt_ratio_max = ti.field(real, shape=())
         self.step = ti.field(ti.i32, shape=())
@@ -129,6 +134,8 @@ class State:
             backend.load(self.node_live_elems, counts)
         self.dt_stable[None] = HUGE_TIME_STEP
         self.dt_contact[None] = HUGE_TIME_STEP
+        if pairs:
+            self.dt_pairs[None] = HUGE_TIME_STEP
 
     def set_projectile(self, position, velocity) -> None:
         """Initial projectile centre (m) and velocity (m/s)."""

@@ -22,13 +22,15 @@ yarn mesh (h_min 17.2 um, element step 28.6 ns) from about 100 m/s.
 The projectile's speed is not the fastest approach once the fabric moves: a node thrown between
 the projectile and the next yarns, or a broken yarn's end snapping back, can strike at several
 times it. With ``contact.step_bound: pairs`` every pair of the single-surface contact in contact
-also bounds the step it is in (contact.surface._push, an atomic min into ``state.dt_contact``
-before the update reads it): dt <= fraction x (h_node + h_segment) / v_approach, v_approach the
+also bounds the step it is in (contact.surface._pair_step_bound, an atomic min into
+``state.dt_pairs`` before the update reads it): dt <= fraction x (h_node + h_segment) / v_approach, v_approach the
 pair's normal closing speed, fraction = penetration_limit / (1 + 1/sqrt(s))
 (:func:`pair_step_fraction`). It reacts in the step in which the pair is first found touching,
-so it bounds the spring's compression (the 1/sqrt(s) part), not the first step's entry. The
-step then grows back by at most :data:`PAIR_BOUND_STEP_GROWTH` a step (the pair springs are
-stiffened by a short step).
+so it bounds the spring's compression (the 1/sqrt(s) part), not the first step's entry. Only a pair whose bound is below the free step (elements, projectile) binds, and only its
+spring follows the short step (k = s m / dt^2 with the step it is in, stiff enough to hold it);
+every other pair's spring is sized for the free step of the step before (state.dt_free_prev), so
+a fall of the step does not stiffen the pairs resting pressed in. The step then grows back by at
+most :data:`PAIR_BOUND_STEP_GROWTH` a step.
 """
 
 
@@ -66,13 +68,22 @@ def contact_step_length(contact, fabric_half_thickness: np.ndarray) -> float:
 
 
 @ti.func
-def planned_time_step(model: ti.template(), state: ti.template(), fixed: ti.template()):
-    """dt^{n+1/2}, s: safety x the element stable step, at most the contact's bound (state.dt_contact),
-    or the scene's fixed step."""
+def free_time_step(model: ti.template(), state: ti.template()):
+    """s: safety x the element stable step, at most the projectile's contact bound (state.dt_contact)."""
     dt = state.dt_stable[None] * model.time_step_safety
     if ti.static(model.contact_step_length > 0.0):
         dt = ti.min(dt, state.dt_contact[None])
+    return dt
+
+
+@ti.func
+def planned_time_step(model: ti.template(), state: ti.template(), fixed: ti.template()):
+    """dt^{n+1/2}, s: the free step (:func:`free_time_step`), with contact.step_bound pairs at most
+    the pairs' bound (state.dt_pairs) and PAIR_BOUND_STEP_GROWTH times the last step; or the
+    scene's fixed step."""
+    dt = free_time_step(model, state)
     if ti.static(model.step_growth_limit > 0.0):
+        dt = ti.min(dt, state.dt_pairs[None])
         if state.dt_prev[None] > 0.0:
             dt = ti.min(dt, model.step_growth_limit * state.dt_prev[None])
     if ti.static(fixed):

@@ -58,9 +58,49 @@ def test_a_pair_closing_faster_than_the_projectile_bounds_the_step_by_its_own_th
     integrator.forces()
     expected = pair_step_fraction(SCALE, LIMIT) * 0.1 * MM / speed
     assert expected < 0.7 * element_step  # the test means something: the pairs bind
-    assert float(state.dt_contact[None]) == pytest.approx(expected, rel=1e-9)
+    assert float(state.dt_pairs[None]) == pytest.approx(expected, rel=1e-9)
+    assert float(state.dt_contact[None]) == HUGE_TIME_STEP  # the projectile's own bound: at rest
     integrator.advance()
     assert float(state.dt[None]) == pytest.approx(expected, rel=1e-9)
+
+
+def test_a_pair_resting_pressed_in_keeps_its_spring_when_another_pair_shortens_the_step():
+    """Quad A rests pressed 0.02 mm into the cube's top face; quad B, pressed as far into its bottom
+    face, is thrown up at 2000 m/s. B's pairs cut the step to 1/8 of the element step, and their
+    springs follow it (k = s m / dt^2); A's springs keep the free step's stiffness, so A's force is
+    what it was, not 64 times it (the spring of every pair following the step put energy into a
+    stack of plies resting on each other: 20 plies went unstable at 1.6 us)."""
+    from taichifab import backend
+    from taichifab.contact.identity import contact_identity
+    from taichifab.contact.surface import SurfaceContact
+    from taichifab.geometry.mesh import FabricMesh
+    from taichifab.integrator import Integrator
+    from taichifab.timestep import pair_step_fraction
+    from taichifab.verification.harness import solid_model
+    from taichifab.verification.projectile import STEEL_RHO, box_mesh, solid_projectile
+
+    top, bottom = 1.0 + 0.1 - 0.02, -(0.1 - 0.02)
+    square = np.array([[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]])
+    nodes = np.vstack([np.column_stack([square, np.full(4, top)]), np.column_stack([square, np.full(4, bottom)])]) * MM
+    wall = FabricMesh(node_position=nodes, node_ply=np.array([0] * 4 + [1] * 4, np.int32),
+                      node_boundary=np.zeros(8, np.int8), quad_conn=np.array([[0, 1, 2, 3], [4, 5, 6, 7]], np.int32),
+                      quad_ply=np.array([0, 1], np.int32), quad_axis=np.array([[1.0, 0.0], [1.0, 0.0]]))
+    model, state, _ = solid_model(solid_projectile(box_mesh((MM, MM, MM), (2, 2, 2)), STEEL_RHO, rigid=False),
+                                  wall=wall, penalty_scale=SCALE, penetration_limit=LIMIT, step_bound="pairs")
+    contact = SurfaceContact(model, contact_identity(wall, model.solid_faces, model.node_count), None, SCALE, 0.0,
+                             margin=2 * MM, pair_step_fraction=pair_step_fraction(SCALE, LIMIT))
+    v = np.zeros((model.node_count, 3))
+    v[4:8, 2] = 2000.0
+    backend.load(state.node_vel, v)
+    integrator = Integrator(model, state, contact)
+    integrator.forces()
+    resting_before = np.linalg.norm(state.node_force_contact.to_numpy()[:4], axis=1)
+    integrator.advance()
+    assert float(state.dt[None]) < 0.2 * float(state.dt_free_prev[None])  # B's pairs cut the step
+    integrator.forces()
+    resting_after = np.linalg.norm(state.node_force_contact.to_numpy()[:4], axis=1)
+    assert resting_before.min() > 0.0
+    assert np.all(np.abs(resting_after / resting_before - 1.0) < 0.05)
 
 
 def test_after_a_short_step_the_step_grows_back_at_most_the_cap_a_step():

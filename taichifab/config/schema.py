@@ -334,13 +334,12 @@ class Contact(Strict):
     step_bound: Literal["projectile", "pairs"] = Field(
         default="projectile",
         description="what the penetration bound on the step (penetration_limit) reads: 'projectile', the "
-                    "projectile's speed (the fastest approach at first touch); 'pairs', besides it, the normal "
-                    "approach speed of every pair in contact of the single-surface contact, each held to "
-                    "penetration_limit of its own contact thickness, so that a fabric node thrown against the "
-                    "projectile or the next ply faster than the projectile moves is held too (shorter steps "
-                    "wherever fabric strikes fabric fast); experimental: it holds a fast node of a single or "
-                    "few plies, but goes unstable in a stack pressed together (docs/hard_cases.md, the pairs' "
-                    "step bound)")
+                    "projectile's speed (the fastest approach at first touch); 'pairs', besides it, every pair "
+                    "of the single-surface contact closing faster than the step allows for penetration_limit "
+                    "of its own contact thickness cuts the step, its spring stiffening with it (the other "
+                    "pairs' springs keep the free step's stiffness), so that a fabric node thrown against the "
+                    "projectile or the next ply faster than the projectile moves is held too; the step then "
+                    "grows back at most 10 % a step (docs/hard_cases.md, the pairs' step bound)")
     damping: float = Field(
         default=0.0, ge=0, le=1,
         description="viscous damping of each penalty pair of the single-surface contact (fabric on fabric, "

@@ -674,6 +674,31 @@ def closest_on_quad(p, x0, x1, x2, x3):
 
 
 @ti.func
+def _pair_step_bound(state, sc, i_n, conn, w, nrm, thickness, dt):
+    """contact.step_bound: pairs (timestep.py). A pair closing so fast (nrm: from the segment to
+    the node) that its own bound, fraction x thickness (m) / closing speed, is below the step the
+    elements and the projectile allow (state.dt_free_prev) bounds the step the update is about to
+    take (state.dt_pairs), and its spring follows the short step it is in (dt, s), stiff enough
+    to hold it; every other pair's spring takes the free step, so that a fall of the step does
+    not stiffen the pairs resting pressed in (a stack of plies) and put energy into them. Returns
+    the step the pair's spring is sized for, s."""
+    dt_free = state.dt_free_prev[None]
+    if dt_free <= 0.0:  # the first step
+        dt_free = dt
+    closing = state.node_vel[i_n]
+    for a in ti.static(range(4)):
+        closing -= w[a] * state.node_vel[conn[a]]
+    approach = -closing.dot(nrm)
+    spring = ti.max(dt_free, dt)
+    if approach > 0.0:
+        bound = sc.pair_step_fraction * thickness / approach
+        if bound < dt_free:
+            ti.atomic_min(state.dt_pairs[None], bound)
+            spring = dt
+    return spring
+
+
+@ti.func
 def _push(model, state, sc, i_n, i_e, w, depth, nrm, dt, friction: ti.template(), on_projectile):
     """Penalty (and friction) force on node i_n against the point of segment i_e with weights w;
     on_projectile: the pair involves the projectile (counted in state.projectile_contacts)."""
@@ -689,7 +714,11 @@ def _push(model, state, sc, i_n, i_e, w, depth, nrm, dt, friction: ti.template()
         for a in ti.static(range(4)):
             mobile_s += w[a] * mobility(model, conn[a])
     m_eff = reduced_mass(model.node_mass[i_n], mobility(model, i_n), m_s, mobile_s)
-    k = sc.penalty_scale * m_eff / (dt * dt)
+    h_n = model.node_half_thickness[i_n]
+    dt_spring = dt
+    if ti.static(sc.pair_step_fraction > 0.0):
+        dt_spring = _pair_step_bound(state, sc, i_n, conn, w, nrm, h_n + h_s, dt)
+    k = sc.penalty_scale * m_eff / (dt_spring * dt_spring)
     fn = k * depth
     if ti.static(sc.damping > 0.0):
         v_rel = state.node_vel[i_n]
@@ -722,16 +751,6 @@ def _push(model, state, sc, i_n, i_e, w, depth, nrm, dt, friction: ti.template()
     add_contact_force(state, i_n, f)
     for a in ti.static(range(4)):
         add_contact_force(state, conn[a], -w[a] * f)
-    h_n = model.node_half_thickness[i_n]
-    if ti.static(sc.pair_step_fraction > 0.0):
-        # contact.step_bound: pairs -- this pair's closing speed bounds the step the update is
-        # about to take (timestep.py): nrm points from the segment to the node
-        closing = state.node_vel[i_n]
-        for a in ti.static(range(4)):
-            closing -= w[a] * state.node_vel[conn[a]]
-        approach = -closing.dot(nrm)
-        if approach > 0.0:
-            ti.atomic_min(state.dt_contact[None], sc.pair_step_fraction * (h_n + h_s) / approach)
     if h_n + h_s > 0.0:
         ti.atomic_max(sc.max_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
         ti.atomic_max(state.sample_overlap_ratio[None], ti.f64(depth / (h_n + h_s)))
