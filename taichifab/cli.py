@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from .errors import ConfigError, TaichifabError
-from .runloop.checkpoint import CHECKPOINT_NAME
+from .runloop.checkpoint import CHECKPOINT_NAME, END_STATE_NAME
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -36,6 +36,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-min", type=_positive_float, default=None, metavar="M",
                      help="write OUT/checkpoint.h5 every M minutes of wall time and go on from it when it "
                           "holds this run's state (a run killed and started again resumes; a single run only)")
+    run.add_argument("--keep-end-state", action="store_true",
+                     help=f"when the run reaches its end time undecided (in_contact_at_end), keep its state in "
+                          f"OUT/{END_STATE_NAME}, for the same run with a longer end time to go on from")
+    run.add_argument("--continue-from", type=Path, default=None, metavar="FILE",
+                     help=f"go on from FILE (another run's {END_STATE_NAME} of the same scene with a shorter "
+                          "end time) instead of from t = 0; a file of another scene is not used (the notes say so)")
 
     lim = sub.add_parser("limit", help="find a scene's ballistic limit (V0, V100, Recht-Ipson V_bl)")
     lim.add_argument("config", nargs="?", help="scene YAML file (none: the embedded default scene)")
@@ -184,9 +190,11 @@ def _run(args) -> int:
     loaded = load_config(args.config, args.overrides)
     out = io.prepare_out_dir(args.out or Path("out") / loaded.scene.name)
     if loaded.scene.projectile.velocities_m_s:
-        if args.checkpoint_min:
-            raise ConfigError([("--checkpoint-min", "applies to a single run; this scene has projectile.velocities_m_s "
-                                                   "(set it to null and give projectile.velocity_m_s)")])
+        for flag, given in (("--checkpoint-min", args.checkpoint_min), ("--keep-end-state", args.keep_end_state),
+                            ("--continue-from", args.continue_from)):
+            if given:
+                raise ConfigError([(flag, "applies to a single run; this scene has projectile.velocities_m_s "
+                                          "(set it to null and give projectile.velocity_m_s)")])
         return _run_list(args, loaded, out)
     setup = build(loaded.scene)  # scene-level checks before Taichi starts
     want_images = loaded.scene.output.images and not args.no_images
@@ -219,9 +227,15 @@ def _run(args) -> int:
 
         view = RunView(out, tuple(output.image_size), animate=bool(output.frames))
     checkpoint = out / CHECKPOINT_NAME if args.checkpoint_min else None
+    end_state = out / END_STATE_NAME
+    end_state.unlink(missing_ok=True)  # a stale one must not pass for this run's
     result = simulator.run(loaded, arch=args.arch, progress=not args.quiet, threads=args.threads, setup=setup,
                            on_frame=on_frame, view=view, checkpoint=checkpoint,
-                           checkpoint_every_s=args.checkpoint_min * 60.0 if args.checkpoint_min else None)
+                           checkpoint_every_s=args.checkpoint_min * 60.0 if args.checkpoint_min else None,
+                           end_state=end_state if args.keep_end_state else None,
+                           continue_from=args.continue_from)
+    if result.summary.get("outcome") != "in_contact_at_end":  # decided: nothing to go on from
+        end_state.unlink(missing_ok=True)
     images = []
     if view is not None:  # from the run's fields, before anything else starts Taichi again
         images = view.finish(result)

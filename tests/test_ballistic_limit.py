@@ -172,3 +172,29 @@ def test_undecided_runs_are_run_longer_not_counted_as_stops(tmp_path, factor, en
         f"solver.end_time_us={t}" for t in end_times}
 
 
+
+
+def test_each_longer_run_goes_on_from_the_shorter_runs_end_state_in_the_store(tmp_path):
+    """The search asks every run to keep its end state when it ends undecided, and each longer
+    run to go on from the end state in the store folder of the run it extends (only the last
+    extension keeps none: nothing extends it); what is run is the same (the key leaves both out)."""
+    from taichifab.runloop.checkpoint import END_STATE_NAME
+    from taichifab.studies.ballistic_limit import UNDECIDED_EXTENSIONS
+    from taichifab.studies.api import RunRequest
+
+    ex = ShortRunExecutor(tmp_path)
+    ex.factor = 8
+    ballistic_limit(None, [], ex, tol_m_s=2.0, residual_points=0, progress=False, n_boot=50)
+    by_end = {}
+    for r in ex.requests:
+        end = [float(o.split("=")[1]) for o in r.overrides if o.startswith("solver.end_time_us=")]
+        by_end.setdefault(end[-1] if end else 150.0, []).append(r)
+    assert sorted(by_end) == [150.0, 300.0, 600.0, 1200.0] and UNDECIDED_EXTENSIONS == 3
+    assert all(r.keep_end_state and r.continue_from is None for r in by_end[150.0])
+    for shorter, longer in ((150.0, 300.0), (300.0, 600.0), (600.0, 1200.0)):
+        for r in by_end[longer]:
+            base = next(b for b in by_end[shorter] if b.velocity_m_s == r.velocity_m_s)
+            assert r.continue_from == str(ex.store.path(base) / END_STATE_NAME)
+            assert r.keep_end_state == (longer < 1200.0)
+            plain = RunRequest(r.config, r.overrides, r.velocity_m_s, arch=r.arch)
+            assert r.key() == plain.key()

@@ -117,9 +117,57 @@ def test_the_store_keeps_a_checkpoint_when_it_clears_an_incomplete_run(tmp_path)
     assert "--checkpoint-min" in run_command(request, folder, 1)
 
 
+def test_a_request_goes_on_from_an_end_state_only_when_it_is_there_and_removes_it_once_complete(tmp_path):
+    from taichifab.studies.api import RunRequest
+    from taichifab.studies.executor import consume_end_state, run_command
+
+    end_state = tmp_path / "base" / "end_state.h5"
+    request = RunRequest(None, (), 100.0, keep_end_state=True, continue_from=str(end_state))
+    cmd = run_command(request, tmp_path / "out", 1)
+    assert "--keep-end-state" in cmd and "--continue-from" not in cmd  # not there (yet): from t = 0
+    end_state.parent.mkdir()
+    end_state.write_bytes(b"state")
+    cmd = run_command(request, tmp_path / "out", 1)
+    assert cmd[cmd.index("--continue-from") + 1] == str(end_state)
+    assert "--keep-end-state" not in run_command(RunRequest(None, (), 100.0), tmp_path / "out", 1)
+    consume_end_state(request)
+    assert not end_state.exists()
+
+
 def test_checkpoint_min_refuses_a_velocity_list_and_bad_values(tmp_path):
     from taichifab.cli import main
 
     assert main(["run", str(ROOT / "configs" / "yu_single_ply.yaml"), "--set", "fidelity=quick",
                  "--out", str(tmp_path), "--checkpoint-min", "5"]) == 2
     assert main(["run", "--checkpoint-min", "-1"]) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.ci  # about 60 s beside the straight run: the study engine's extensions stand on it
+def test_a_run_continued_from_a_shorter_runs_end_state_ends_bit_for_bit_where_the_straight_run_ends(straight, tmp_path):
+    """The same scene to 4 us (--keep-end-state: it ends in contact, undecided, and keeps its
+    end state), then to 8 us from that end state (--continue-from): the straight 8 us run's
+    figures and history, bit for bit (deterministic mode); the short run's end state of another
+    velocity is refused, and a decided run keeps none."""
+    straight_out, expected = straight
+    short = tmp_path / "short"
+    first = summary(subprocess.run(command(short, "--set", "solver.end_time_us=4", "--keep-end-state"),
+                                   capture_output=True, text=True, cwd=ROOT))
+    assert first["outcome"] == "in_contact_at_end"
+    end_state = short / "end_state.h5"
+    assert 4.0e-6 <= checkpoint_time_s(end_state) < 4.1e-6  # the step that reached the end time
+    out = tmp_path / "continued"
+    got = summary(subprocess.run(command(out, "--continue-from", str(end_state)), capture_output=True, text=True,
+                                 cwd=ROOT))
+    assert any(n.startswith("continued from the end state") for n in got["notes"]), got["notes"]
+    for key in ("residual_velocity_m_s", "steps", "outcome", "max_deflection_m", "energy_balance_error",
+                "broken_yarns_per_ply", "eroded_per_ply", "contact_builds"):
+        assert got[key] == expected[key], key
+    with h5py.File(straight_out / "result.h5", "r") as a, h5py.File(out / "result.h5", "r") as b:
+        for name in ("history/time_s", "history/energy/total_J", "history/projectile/velocity_m_s"):
+            assert np.array_equal(a[name][()], b[name][()]), name
+    other = summary(subprocess.run(command(tmp_path / "other", "--set", "projectile.velocity_m_s=120",
+                                           "--set", "solver.end_time_us=5", "--continue-from", str(end_state)),
+                                   capture_output=True, text=True, cwd=ROOT))
+    assert any(n.startswith("end state") and "not used" in n for n in other["notes"]), other["notes"]
+    assert other["steps"] > 0 and not (tmp_path / "other" / "end_state.h5").exists()  # no --keep-end-state

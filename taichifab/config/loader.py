@@ -48,7 +48,18 @@ class LoadedScene:
         """16 hex digits naming what the scene simulates: the canonical scene without the keys
         that cannot change a run (:data:`NOT_PHYSICS`), so editing another fidelity's table, a
         check or the description leaves the stored runs of this scene valid."""
+        return self._physics_hash(with_end_time=True)
+
+    @property
+    def continuation_hash(self) -> str:
+        """The physics hash without solver.end_time_us: what a run and the same run with a longer
+        end time share up to the shorter one's end (runloop.checkpoint, end states)."""
+        return self._physics_hash(with_end_time=False)
+
+    def _physics_hash(self, with_end_time: bool) -> str:
         physics = {k: v for k, v in self.scene.model_dump(mode="json").items() if k not in NOT_PHYSICS}
+        if not with_end_time:
+            physics["solver"].pop("end_time_us", None)
         for block, keys in OFF_BY_DEFAULT.items():
             for key, off in keys.items():
                 *parents, leaf = key.split(".")

@@ -15,6 +15,14 @@ What a checkpoint holds:
 - attributes: the scene's physics hash, the taichifab version, a hash of the package's sources
   (:func:`code_hash`), arch, precision, node count, step, time.
 
+An end state (:data:`END_STATE_NAME`) is the same file written when a run reaches its end time
+undecided, its identity the scene's continuation hash (the physics but the end time): the run
+with twice the end time that a ballistic-limit search asks for next reads it and steps on from
+there, not from t = 0. The stepper's loop decides each iteration from the time and the next
+output time alone, and the end state is taken where the shorter run's loop left off, so the
+continued run takes the steps the longer run would have taken (bit for bit in the deterministic
+mode, tests/test_checkpoint.py).
+
 A restart builds the run as usual, checks those attributes (another scene, version, arch or
 precision: the checkpoint is not used, and the run notes say so), loads the fields into the fresh
 ones and the host side in place of the fresh one, and the stepper goes on from the saved output
@@ -37,6 +45,12 @@ import numpy as np
 
 CHECKPOINT_NAME = "checkpoint.h5"
 """The checkpoint's file name in the run's output folder."""
+
+END_STATE_NAME = "end_state.h5"
+"""The file name of a run's end state (``taichifab run --keep-end-state``): a checkpoint written
+when the run reached its end time, from which the same run with a longer end time goes on
+(``--continue-from``) instead of starting again from t = 0. Its identity is the scene's
+continuation hash (the physics without solver.end_time_us) in place of the physics hash."""
 
 HOST_PARTS = ("recorder", "peak", "profiles", "tracker", "damage")
 """The runner's host-side objects a checkpoint keeps (runloop.runner.Runner attributes)."""
@@ -138,13 +152,14 @@ def rebuilt_objects(runner) -> dict[str, object]:
     return {k: v for k, v in named.items() if v is not None}
 
 
-def identity(runner, physics_hash: str) -> dict:
-    """What must match for a checkpoint to be used: scene, version, arch, precision, sizes."""
+def identity(runner, physics_hash: str, key: str = "physics_hash") -> dict:
+    """What must match for a checkpoint to be used: scene, version, arch, precision, sizes.
+    ``key``: the name of the scene's hash (``continuation_hash`` for an end state)."""
     from .._version import __version__
     from ..backend import current
 
-    return dict(physics_hash=physics_hash, taichifab_version=__version__, code_hash=code_hash(), arch=runner.arch,
-                precision=str(current()[1]), node_count=int(runner.model.node_count))
+    return {key: physics_hash, "taichifab_version": __version__, "code_hash": code_hash(), "arch": runner.arch,
+            "precision": str(current()[1]), "node_count": int(runner.model.node_count)}
 
 
 def code_hash() -> str:
@@ -199,11 +214,12 @@ def _write_file(tmp: Path, runner, ident: dict, fields: dict, host: bytes) -> No
         h5.create_dataset("host", data=np.frombuffer(host, dtype=np.uint8))
 
 
-def read_checkpoint(path: str | Path, runner, ident: dict) -> dict:
+def read_checkpoint(path: str | Path, runner, ident: dict, before_s: float | None = None) -> dict:
     """Load the checkpoint at ``path`` into ``runner`` (fields and host side); returns
     {next_output_s, wall_s, step, time_s}. Everything is read and checked before anything is
     loaded, so a checkpoint that is not used (:class:`CheckpointMismatch` for another scene, code,
-    arch or precision; any error reading a damaged file) leaves the fresh run as it was."""
+    arch or precision, or one taken at ``before_s`` (s) or later; any error reading a damaged
+    file) leaves the fresh run as it was."""
     import h5py
 
     fields = fields_of(runner)
@@ -213,6 +229,9 @@ def read_checkpoint(path: str | Path, runner, ident: dict) -> dict:
             stored = stored.decode() if isinstance(stored, bytes) else stored
             if stored is None or type(value)(stored) != value:
                 raise CheckpointMismatch(f"its {key} is {stored!r}, the run's {value!r}")
+        if before_s is not None and float(h5.attrs["time_s"]) >= before_s:
+            raise CheckpointMismatch(f"it was taken at {float(h5.attrs['time_s']) * 1e6:.3f} us, not before this run's "
+                                     f"end at {before_s * 1e6:.3f} us")
         datasets = {h5["fields"][n].attrs["path"]: h5["fields"][n] for n in h5["fields"]}
         if set(datasets) != set(fields):
             raise CheckpointMismatch(f"its fields differ from the run's ({len(datasets)} against {len(fields)})")

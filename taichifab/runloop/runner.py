@@ -47,16 +47,21 @@ class Runner:
         return self.recorder.history
 
     def run(self, loaded, progress: bool = True, checkpoint: str | None = None,
-            checkpoint_every_s: float | None = None) -> results.RunResult:
+            checkpoint_every_s: float | None = None, end_state: str | None = None,
+            continue_from: str | None = None) -> results.RunResult:
         """Run to the end time (or the decision, with solver.early_stop); the RunResult of ``loaded``.
 
         ``checkpoint``: a file (runloop.checkpoint) the run goes on from when it holds this run's
-        state, and writes every ``checkpoint_every_s`` of wall time (None: neither)."""
+        state, and writes every ``checkpoint_every_s`` of wall time (None: neither).
+        ``end_state``: a file to write the run's state to once it reaches its end time
+        (runloop.checkpoint.END_STATE_NAME); ``continue_from``: such a file of the same scene with
+        a shorter end time, to go on from (when ``checkpoint`` holds nothing of this run's)."""
         resume, write, notes = None, None, []
-        if checkpoint is not None:
-            resume, write, notes = self._checkpointing(loaded, checkpoint)
+        if checkpoint is not None or continue_from is not None:
+            resume, write, notes = self._checkpointing(loaded, checkpoint, continue_from)
+        at_end = self._end_state_writer(loaded, end_state, notes) if end_state is not None else None
         stepped = self.stepper.run(self._at_output, progress, resume=resume, checkpoint=write,
-                                   checkpoint_every_s=checkpoint_every_s)
+                                   checkpoint_every_s=checkpoint_every_s, at_end=at_end)
         self.frames.finish(float(self.state.time[None]))
         if self.view is not None:
             self.view.capture(float(self.state.time[None]))
@@ -67,10 +72,12 @@ class Runner:
         result.notes.extend(notes)
         return result
 
-    def _checkpointing(self, loaded, path: str):
+    def _checkpointing(self, loaded, path: str | None, continue_from: str | None = None):
         """(resume, write, notes) for Stepper.run from the checkpoint file ``path``: resume from it
-        when it holds this run's state; write it from now on. A run with output.frames keeps its
-        frames in memory (the series writers), so it is neither resumed nor checkpointed."""
+        when it holds this run's state, else from the end state ``continue_from`` when it holds
+        this scene's up to an earlier end time; write ``path`` from now on. A run with
+        output.frames keeps its frames in memory (the series writers), so it is neither resumed
+        nor checkpointed."""
         from pathlib import Path
 
         from . import checkpoint as cp
@@ -79,13 +86,28 @@ class Runner:
             return None, None, ["checkpoints are off: output.frames keeps the frames in memory, a restart would lose them"]
         ident = cp.identity(self, loaded.physics_hash)
         resume, notes = None, []
-        if Path(path).is_file():
+        if path is not None and Path(path).is_file():
             try:
                 got = cp.read_checkpoint(path, self, ident)
                 resume = (got["next_output_s"], got["wall_s"])
                 notes.append(f"resumed from the checkpoint at {got['time_s'] * 1e6:.3f} us (step {got['step']})")
             except Exception as exc:  # another scene or code, or a damaged file: nothing was loaded
                 notes.append(f"checkpoint {path} not used: {exc}")
+        if resume is None and continue_from is not None:
+            if Path(continue_from).is_file():
+                try:
+                    got = cp.read_checkpoint(continue_from, self,
+                                             cp.identity(self, loaded.continuation_hash, "continuation_hash"),
+                                             before_s=self.stepper.end_time_s)
+                    resume = (got["next_output_s"], got["wall_s"])
+                    notes.append(f"continued from the end state of the same scene at {got['time_s'] * 1e6:.3f} us "
+                                 f"(step {got['step']}; {continue_from}): its wall time is counted in this run's")
+                except Exception as exc:
+                    notes.append(f"end state {continue_from} not used: {exc}")
+            else:
+                notes.append(f"end state {continue_from} not found: the run started from t = 0")
+        if path is None:
+            return resume, None, notes
 
         def write(next_output_s: float, wall_s: float) -> None:
             try:
@@ -96,6 +118,25 @@ class Runner:
                     notes.append(note)
 
         return resume, write, notes
+
+    def _end_state_writer(self, loaded, path: str, notes: list[str]):
+        """at_end for Stepper.run: the run's state into ``path`` (an end state, identified by the
+        scene's continuation hash), or a note when it cannot be written (the run is complete
+        without it). A run with output.frames writes none (its frames are in memory)."""
+        from . import checkpoint as cp
+
+        if self.scene.output.frames:
+            notes.append("no end state: output.frames keeps the frames in memory")
+            return None
+        ident = cp.identity(self, loaded.continuation_hash, "continuation_hash")
+
+        def at_end(next_output_s: float, wall_s: float) -> None:
+            try:
+                cp.write_checkpoint(path, self, ident, next_output_s, wall_s)
+            except Exception as exc:
+                notes.append(f"the end state could not be written ({type(exc).__name__}: {exc})")
+
+        return at_end
 
     def _at_output(self, t: float) -> bool:
         """One output sample at time t, s; True once the outcome is decided (and early stop is on)."""

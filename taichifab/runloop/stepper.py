@@ -38,12 +38,15 @@ class Stepper:
         self.output_interval_s = output_interval_s
 
     def run(self, at_output: Callable[[float], bool], progress: bool = True, resume: tuple[float, float] | None = None,
-            checkpoint: Callable[[float, float], None] | None = None, checkpoint_every_s: float | None = None) -> Stepped:
+            checkpoint: Callable[[float, float], None] | None = None, checkpoint_every_s: float | None = None,
+            at_end: Callable[[float, float], None] | None = None) -> Stepped:
         """Step until the end time or until ``at_output(t)`` (t: the sample time, s) returns True.
 
         ``resume`` (next output time, wall time so far; s) goes on from a restored state
         (runloop.checkpoint); ``checkpoint(next_output_s, wall_s)`` is called after an output
-        sample once ``checkpoint_every_s`` of wall time passed since the last one (or the start)."""
+        sample once ``checkpoint_every_s`` of wall time passed since the last one (or the start);
+        ``at_end(next_output_s, wall_s)`` once the loop reached the end time (not after an early
+        stop), before anything else touches the state: where a longer run's loop would go on."""
         next_out, wall_before = resume if resume is not None else (0.0, 0.0)
         t = float(self.state.time[None]) if resume is not None else 0.0
         stopped = False
@@ -66,6 +69,8 @@ class Stepper:
                 else:
                     self._batch(next_out - t)
                 t = float(self.state.time[None])
+            if at_end is not None and not stopped:
+                at_end(next_out, wall_before + wallclock.perf_counter() - started)
             self.integrator.sync()
         return Stepped(wall_before + wallclock.perf_counter() - started, stopped)
 

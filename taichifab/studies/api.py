@@ -18,7 +18,11 @@ class RunRequest:
     """One run: ``config`` scene YAML path (None: the embedded default scene); ``overrides`` the
     ``--set KEY=VALUE`` items applied in order (the velocity is added by :meth:`run_overrides`);
     ``velocity_m_s`` impact speed, m/s; ``arch`` 'cpu' / 'cuda' (None: the scene's);
-    ``images`` write the damage PNGs of the run; ``label`` a free name for progress displays."""
+    ``images`` write the damage PNGs of the run; ``label`` a free name for progress displays;
+    ``keep_end_state`` keep the run's state when it ends undecided (``taichifab run
+    --keep-end-state``), ``continue_from`` a shorter run's end state to go on from
+    (``--continue-from``; used when the file is there, and removed once this run is complete).
+    The last four do not change what is run: :meth:`key` leaves them out."""
 
     config: str | None
     overrides: tuple[str, ...]
@@ -26,6 +30,8 @@ class RunRequest:
     arch: str | None = None
     images: bool = False
     label: str = ""
+    keep_end_state: bool = False
+    continue_from: str | None = None
 
     def run_overrides(self) -> list[str]:
         """The overrides of the run: the request's, then the single velocity (a scene's velocity

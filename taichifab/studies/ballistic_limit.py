@@ -138,14 +138,20 @@ through at 341 us (docs/failure.md, part 3 near the limit)."""
 def _evaluator(config, overrides, arch, executor):
     """``evaluate(velocities) -> outcomes`` in the order asked, through the executor. A run that
     ends undecided (in_contact_at_end) is run again with solver.end_time_us doubled, up to
-    UNDECIDED_EXTENSIONS times: a short end time must not pass for a stop."""
+    UNDECIDED_EXTENSIONS times: a short end time must not pass for a stop. Each longer run goes on
+    from the shorter one's end state (runloop.checkpoint.END_STATE_NAME, in the shorter run's
+    store folder), so it costs only the time it adds."""
+    store = getattr(executor, "store", None)
 
     def evaluate(velocities: list[float]) -> list[RunOutcome]:
-        requests = [RunRequest(config, tuple(overrides), float(v), arch=arch, images=True, label=f"{v:g} m/s")
+        requests = [RunRequest(config, tuple(overrides), float(v), arch=arch, images=True, label=f"{v:g} m/s",
+                               keep_end_state=UNDECIDED_EXTENSIONS > 0)
                     for v in velocities]
         got = {r.velocity_m_s: s for r, s in executor.run(requests)}
-        for _ in range(UNDECIDED_EXTENSIONS):
-            longer = [extended_request(r) for r in requests if got[r.velocity_m_s].get("outcome") == "in_contact_at_end"]
+        for round_ in range(UNDECIDED_EXTENSIONS):
+            last = round_ == UNDECIDED_EXTENSIONS - 1
+            longer = [extended_request(r, store, keep_end_state=not last) for r in requests
+                      if got[r.velocity_m_s].get("outcome") == "in_contact_at_end"]
             if not longer:
                 break
             got.update({r.velocity_m_s: s for r, s in executor.run(longer)})
@@ -156,14 +162,18 @@ def _evaluator(config, overrides, arch, executor):
     return evaluate
 
 
-def extended_request(request: RunRequest) -> RunRequest:
-    """The same run with twice its end time (solver.end_time_us, as the request resolves it)."""
+def extended_request(request: RunRequest, store=None, keep_end_state: bool = False) -> RunRequest:
+    """The same run with twice its end time (solver.end_time_us, as the request resolves it);
+    with the run ``store``, going on from ``request``'s end state in its store folder (when it is
+    there at run time); ``keep_end_state``: the longer run keeps its own for the next extension."""
     from ..config import load_config
+    from ..runloop.checkpoint import END_STATE_NAME
 
     end_us = load_config(request.config, request.run_overrides()).scene.solver.end_time_us
     return RunRequest(request.config, tuple(request.overrides) + (f"solver.end_time_us={2.0 * end_us:g}",),
                       request.velocity_m_s, arch=request.arch, images=request.images,
-                      label=f"{request.label} (end {2.0 * end_us:g} us)")
+                      label=f"{request.label} (end {2.0 * end_us:g} us)", keep_end_state=keep_end_state,
+                      continue_from=str(store.path(request) / END_STATE_NAME) if store is not None else None)
 
 
 def _fit(search: LimitSearch, fit_a: bool, n_boot: int, seed: int) -> tuple[RechtIpsonFit | None, str]:

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 from .api import RunFailed, RunRequest
-from .executor import cpu_count, run_command, summary_of
+from .executor import consume_end_state, cpu_count, run_command, summary_of
 
 
 def run_in_subprocess(request: RunRequest, out_dir: str, threads: int | None) -> dict:
@@ -110,6 +110,7 @@ class DaskExecutor:
                 summary = self._collect(future, same[0])
                 for request in same:
                     self.store.put(request, summary)
+                    consume_end_state(request)
                     yield request, summary
         finally:
             for future in list(futures.futures):

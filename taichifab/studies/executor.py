@@ -18,6 +18,7 @@ import subprocess
 import sys
 import threading
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from pathlib import Path
 from typing import Iterable, Iterator
 
 from .api import RunFailed, RunRequest
@@ -53,7 +54,8 @@ minutes. Runs shorter than that never write one."""
 def run_command(request: RunRequest, out: str | os.PathLike, threads: int | None,
                 python: str | None = None) -> list[str]:
     """The ``python -m taichifab run`` command line of one request, writing into ``out``: ``[CONFIG]
-    --set ... --out OUT --json --quiet --checkpoint-min M [--arch A] [--no-images] [--threads T]``. ``threads`` the
+    --set ... --out OUT --json --quiet --checkpoint-min M [--arch A] [--no-images] [--threads T]
+    [--keep-end-state] [--continue-from FILE]`` (the file only when it is there). ``threads`` the
     run's CPU threads (None: Taichi's default, every core; ignored on cuda); ``python`` the
     interpreter (default: the one running this, on a Dask worker the worker's). The one command
     builder of every executor (the local pool and the Dask tasks)."""
@@ -67,7 +69,18 @@ def run_command(request: RunRequest, out: str | os.PathLike, threads: int | None
         cmd += ["--no-images"]
     if threads:
         cmd += ["--threads", str(int(threads))]
+    if request.keep_end_state:
+        cmd += ["--keep-end-state"]
+    if request.continue_from and Path(request.continue_from).is_file():
+        cmd += ["--continue-from", str(request.continue_from)]
     return cmd
+
+
+def consume_end_state(request: RunRequest) -> None:
+    """Once ``request`` is complete, remove the end state it went on from (its own run needs it no
+    more; another request with the same end state would be this one, already stored)."""
+    if request.continue_from:
+        Path(request.continue_from).unlink(missing_ok=True)
 
 
 def summary_of(stdout: str) -> dict | None:
@@ -101,6 +114,7 @@ def run_request(store: RunStore, request: RunRequest, threads: int | None = None
         raise RunFailed(f"the run at {float(request.velocity_m_s):g} m/s printed no JSON summary; "
                         f"its folder: {folder}", request)
     store.put(request, summary)
+    consume_end_state(request)
     return store.get(request) or summary
 
 

@@ -99,16 +99,22 @@ def v50_limit(config: str | None, overrides: Sequence[str], executor, velocities
 
 def _evaluator(config, overrides, arch, executor):
     """``evaluate([(velocity, seed), ...]) -> outcomes`` in the order asked, through the executor;
-    an undecided shot is run again with its end time doubled (ballistic_limit's rule)."""
+    an undecided shot is run again with its end time doubled, going on from its end state
+    (ballistic_limit's rule)."""
+    import dataclasses
+
+    store = getattr(executor, "store", None)
 
     def evaluate(shots: list[tuple[float, int]]) -> list[RunOutcome]:
-        requests = [shot_request(config, overrides, v, seed, arch) for v, seed in shots]
+        requests = [dataclasses.replace(shot_request(config, overrides, v, seed, arch),
+                                        keep_end_state=UNDECIDED_EXTENSIONS > 0) for v, seed in shots]
         got = dict(executor.run(requests))
-        for _ in range(UNDECIDED_EXTENSIONS):
+        for round_ in range(UNDECIDED_EXTENSIONS):
             todo = [r for r in requests if got[r].get("outcome") == "in_contact_at_end"]
             if not todo:
                 break
-            longer = {r: extended_request(r) for r in todo}
+            last = round_ == UNDECIDED_EXTENSIONS - 1
+            longer = {r: extended_request(r, store, keep_end_state=not last) for r in todo}
             done = dict(executor.run(list(longer.values())))
             requests = [longer.get(r, r) for r in requests]
             got.update(done)
