@@ -23,11 +23,12 @@ The projectile's speed is not the fastest approach once the fabric moves: a node
 the projectile and the next yarns, or a broken yarn's end snapping back, can strike at several
 times it. With ``contact.step_bound: pairs`` every pair of the single-surface contact in contact
 also bounds the step it is in (contact.surface._pair_step_bound, an atomic min into
-``state.dt_pairs`` before the update reads it): dt <= fraction x (h_node + h_segment) / v_approach, v_approach the
-pair's normal closing speed, fraction = penetration_limit / (1 + 1/sqrt(s))
+``state.dt_pairs`` before the update reads it): dt <= fraction x (h_node + h_segment) / v_approach,
+v_approach the pair's normal closing speed, fraction = penetration_limit / (1 + 1/sqrt(s))
 (:func:`pair_step_fraction`). It reacts in the step in which the pair is first found touching,
-so it bounds the spring's compression (the 1/sqrt(s) part), not the first step's entry. Only a pair whose bound is below the free step (elements, projectile) binds, and only its
-spring follows the short step (k = s m / dt^2 with the step it is in, stiff enough to hold it);
+so it bounds the spring's compression (the 1/sqrt(s) part), not the first step's entry. Only a
+pair whose bound is below the free step (elements, projectile) binds, and only its spring
+follows the short step (k = s m / dt^2 with the step it is in, stiff enough to hold it);
 every other pair's spring is sized for the free step of the step before (state.dt_free_prev), so
 a fall of the step does not stiffen the pairs resting pressed in. The step then grows back by at
 most :data:`PAIR_BOUND_STEP_GROWTH` a step.

@@ -179,7 +179,8 @@ class SurfaceContact:
     (1: one grid sized for the largest segment, what benchmarks/bench_broad_phase.py compares).
     damping: viscous damping of every pair, a fraction of its penalty spring's critical damping
     (contact.penalty.damped_normal_force; 0: none). pair_step_fraction: contact.step_bound
-    pairs, each pair in contact bounds the step (timestep.py; 0: off, the projectile's speed alone).
+    pairs, a pair closing faster than the step allows for its thickness bounds it (timestep.py;
+    0: off, the projectile's speed alone).
     edges: edge-to-edge contact as well (contact.edges; only with a meshed projectile): edges the
     contact.edges.EdgeSet, the projectile faces' reach on the lists longer by its reach, and
     solid_count (N,) the projectile faces on each node's list.
