@@ -38,6 +38,16 @@ def checkpoint_time_s(path: Path) -> float:
         return -1.0
 
 
+def assert_the_same_run(straight_out: Path, expected: dict, out: Path, got: dict) -> None:
+    """The run in ``out`` (summary ``got``) is the straight run's: figures and histories bit for bit."""
+    for key in ("residual_velocity_m_s", "steps", "outcome", "max_deflection_m", "energy_balance_error",
+                "broken_yarns_per_ply", "eroded_per_ply", "contact_builds"):
+        assert got[key] == expected[key], key
+    with h5py.File(straight_out / "result.h5", "r") as a, h5py.File(out / "result.h5", "r") as b:
+        for name in ("history/time_s", "history/energy/total_J", "history/projectile/velocity_m_s"):
+            assert np.array_equal(a[name][()], b[name][()]), name
+
+
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory):
     out = tmp_path_factory.mktemp("straight")
@@ -63,12 +73,7 @@ def test_a_run_killed_and_started_again_ends_bit_for_bit_where_the_straight_run_
     got = summary(subprocess.run(command(out, "--checkpoint-min", "0.0001"), capture_output=True, text=True, cwd=ROOT))
     assert any(n.startswith("resumed from the checkpoint at") for n in got["notes"]), got["notes"]
     assert 3.0 <= killed_at * 1e6 < 8.0
-    for key in ("residual_velocity_m_s", "steps", "outcome", "max_deflection_m", "energy_balance_error",
-                "broken_yarns_per_ply", "eroded_per_ply", "contact_builds"):
-        assert got[key] == expected[key], key
-    with h5py.File(straight_out / "result.h5", "r") as a, h5py.File(out / "result.h5", "r") as b:
-        for name in ("history/time_s", "history/energy/total_J", "history/projectile/velocity_m_s"):
-            assert np.array_equal(a[name][()], b[name][()]), name
+    assert_the_same_run(straight_out, expected, out, got)
     assert not (out / "checkpoint.h5").exists()  # the finished run removes it
 
 
@@ -160,12 +165,7 @@ def test_a_run_continued_from_a_shorter_runs_end_state_ends_bit_for_bit_where_th
     got = summary(subprocess.run(command(out, "--continue-from", str(end_state)), capture_output=True, text=True,
                                  cwd=ROOT))
     assert any(n.startswith("continued from the end state") for n in got["notes"]), got["notes"]
-    for key in ("residual_velocity_m_s", "steps", "outcome", "max_deflection_m", "energy_balance_error",
-                "broken_yarns_per_ply", "eroded_per_ply", "contact_builds"):
-        assert got[key] == expected[key], key
-    with h5py.File(straight_out / "result.h5", "r") as a, h5py.File(out / "result.h5", "r") as b:
-        for name in ("history/time_s", "history/energy/total_J", "history/projectile/velocity_m_s"):
-            assert np.array_equal(a[name][()], b[name][()]), name
+    assert_the_same_run(straight_out, expected, out, got)
     other = summary(subprocess.run(command(tmp_path / "other", "--set", "projectile.velocity_m_s=120",
                                            "--set", "solver.end_time_us=5", "--continue-from", str(end_state)),
                                    capture_output=True, text=True, cwd=ROOT))

@@ -229,6 +229,11 @@ def test_an_extended_run_supersedes_its_undecided_run_in_the_progress_and_the_co
     # the progress line tells the same bracket (it told the undecided first runs' before)
     assert f"done: V0 {v0:.1f}, V100 {v100:.1f} m/s" in buf.getvalue(), buf.getvalue()
     assert result.executed == len(executor.executed) == 2 * result.runs  # every velocity ran twice
+    assert result.from_store == 0
+    from taichifab.studies.cli_study import summary_text
+
+    assert f"{result.runs} runs ({result.executed} run now, {result.runs} of them longer runs of undecided ones, " \
+           "0 read from the store)" in summary_text(spec, result, tmp_path / "out")
 
 
 def write_study(tmp_path, text):

@@ -41,8 +41,10 @@ def study_command(args) -> int:
 
 def summary_text(spec, result, out: Path) -> str:
     """The lines printed at the end: a line per cell, the runs, the files."""
-    lines = [f"{spec.name}: {len(result.cells)} cells, {result.runs} runs ({result.executed} run now, "
-             f"{result.runs - result.executed} read from the store), {result.wall_time_s:.0f} s"]
+    longer = result.executed - (result.runs - result.from_store)
+    extra = f", {longer} of them longer runs of undecided ones" if longer > 0 else ""
+    lines = [f"{spec.name}: {len(result.cells)} cells, {result.runs} runs ({result.executed} run now{extra}, "
+             f"{result.from_store} read from the store), {result.wall_time_s:.0f} s"]
     for c in result.cells:
         lim = c.limits()
         if c.compute == "velocities":

@@ -42,14 +42,17 @@ SEARCH_ROLES = {"stored": "bracket", "bracket": "bracket", "expand": "bracket", 
 class StudyResult:
     """What a study did: ``cells`` the report's cell results (in study order); ``failures``
     (label, why) of cells whose search found no bracket; ``written`` the report files; ``runs``
-    distinct runs the study used; ``executed`` of them run by this call (the rest read from the
-    store); ``wall_time_s`` of this call."""
+    distinct runs the study used (one a velocity: a longer run of an undecided one supersedes it);
+    ``executed`` processes run by this call (the longer runs included); ``from_store`` of the
+    ``runs``, those read whole from the store (none of their runs run now); ``wall_time_s`` of
+    this call."""
 
     cells: list[CellResult]
     failures: list[tuple[str, str]] = field(default_factory=list)
     written: dict = field(default_factory=dict)
     runs: int = 0
     executed: int = 0
+    from_store: int = 0
     wall_time_s: float = 0.0
 
 
@@ -88,6 +91,7 @@ def run_study(spec: StudySpec, cells: list[Cell], executor, out: str | Path, arc
     finally:
         progress.stop()
     result.runs, result.executed = tracked.runs, tracked.executed
+    result.from_store = tracked.runs - len(tracked.ran)
     result.wall_time_s = time.perf_counter() - start
     return result
 
@@ -270,6 +274,7 @@ class TrackingExecutor:
         self.cell = 0
         self._seen: dict[int, dict[float, dict]] = {}
         self.runs = self.executed = 0
+        self.ran: set = set()  # (cell, shot) of the runs with a process run now
 
     def run(self, requests, owners: dict[RunRequest, list[int]] | None = None):
         """The inner executor's (request, summary) pairs, each recorded for the current cell, or
@@ -298,6 +303,8 @@ class TrackingExecutor:
             self.runs += 1
         runs[key] = summary
         self.executed += counted and not from_store
+        if counted and not from_store:
+            self.ran.add((cell, key))
         self.progress.run_done(cell, RunOutcome.from_summary(summary), from_store or not counted)
 
     def seen(self, cell: int) -> list[dict]:
