@@ -360,6 +360,12 @@ PLAN_BEHIND = (0.0, -0.12, 1.0)
 tilted 7 degrees so the bulge reads)."""
 
 
+def is_blank(image: np.ndarray, background: int = 255, tolerance: int = 8) -> bool:
+    """True when an (H, W, 3) uint8 render holds nothing but the white background (every channel
+    within ``tolerance`` of ``background``): a view that drew no fabric at all."""
+    return bool(np.all(np.abs(image.astype(np.int16) - background) <= tolerance))
+
+
 def view_extent_mm(final: dict, mesh, ply: int, projectile_radius_m: float) -> float:
     """Half height of a view of a ply, mm: the reach of its out-of-plane displacement (nodes above
     5 % of the largest) or of its eroded elements, times 1.3, at least 4 projectile radii, at
@@ -467,6 +473,9 @@ class RunView:
             half = 1.15 * view_extent_mm(f, m.mesh, k, radius) * (1.25 if len(plies) > 1 else 1.0)
             panels.append((k, r.draw(Camera(PLAN_BEHIND, _shot_point_mm(result, centre, k), half, up=(0, 1, 0)),
                                      [k], projectile=False), half))
+            if is_blank(panels[-1][1]):
+                self.notes.append(f"damage_first_last.png: the panel of ply {k + 1} drew nothing (all background): "
+                                  "a rendering fault, not the fabric; seen in 5 of 66 quick-study runs, not reproduced")
         self.seconds["damage_first_last.png"] = time.perf_counter() - t0
         from .render3d_figures import first_last_figure, still_figure
 

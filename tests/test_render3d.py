@@ -171,3 +171,16 @@ def test_the_stress_fringe_reads_the_principal_stress_the_solver_erodes_on():
     fringe = view.quad_value.to_numpy()
     assert built.material.failure == "max_principal" and solver.max() > 0.05  # tens of MPa at least
     np.testing.assert_allclose(fringe, solver, rtol=2e-4)
+
+
+def test_a_render_of_nothing_but_background_is_told_from_one_with_fabric_in_it():
+    """The check behind the run note on a blank damage_first_last.png panel: all white (within the
+    PNG's rounding) is blank; one fabric-coloured pixel is not."""
+    from taichifab.render3d import is_blank
+
+    image = np.full((40, 60, 3), 255, np.uint8)
+    assert is_blank(image)
+    image[3, 4] = (250, 251, 252)
+    assert is_blank(image)
+    image[20, 30] = (120, 40, 160)  # a broken yarn's purple
+    assert not is_blank(image)
