@@ -13,7 +13,7 @@ target:
   size_mm: 105
   fabric: {$ref: fabric/kevlar_s706}
   clamp: {kind: circular, diameter_mm: 101.6}
-  meso: {elements_across: 2, elements_per_span: 3, failure: fibre_stress_gauge, strength_scale: 1.05}  # calibrated on yu_single_ply (limit search, 83.0-84.0 m/s; README, "Calibration"); 2 x 3 to 6 x 7: docs/failure.md
+  meso: {elements_across: 2, elements_per_span: 3, failure: fibre_stress_gauge, strength_scale: 1.10}  # calibrated on yu_single_ply (limit search with the defaults of 2026-12-25; README, "Calibration"); 2 x 3 to 6 x 7: docs/failure.md
 projectile:
   $ref: projectile/fsp_22
   velocity_m_s: 300

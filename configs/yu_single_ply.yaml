@@ -14,7 +14,7 @@ target:
   size_mm: 177.8
   fabric: {$ref: fabric/kevlar_s706}
   clamp: {kind: circular, diameter_mm: 50.8}
-  meso: {elements_across: 2, elements_per_span: 3, failure: fibre_stress_gauge, strength_scale: 1.05}  # calibrated on yu_single_ply (limit search, 83.0-84.0 m/s; README, "Calibration"); 2 x 3 to 6 x 7: docs/failure.md
+  meso: {elements_across: 2, elements_per_span: 3, failure: fibre_stress_gauge, strength_scale: 1.10}  # calibrated on yu_single_ply (limit search with the defaults of 2026-12-25; README, "Calibration"); 2 x 3 to 6 x 7: docs/failure.md
 projectile:
   $ref: projectile/sphere_5_56mm
   velocity_m_s: 100

@@ -120,11 +120,11 @@ def test_a_free_piece_woven_in_stays_and_one_flown_clear_is_removed_with_its_ene
     assert clearance.free_pieces(state.quad_alive.to_numpy().astype(bool)) == []
 
 
-def test_keeping_debris_compiles_no_removal():
+def test_keeping_debris_compiles_no_removal_and_removing_is_the_default():
     from taichifab.build import build
 
-    built = build(meso_scene().scene)
-    assert not built.features.removes_free_debris
+    assert not build(meso_scene("solver.free_debris=keep").scene).features.removes_free_debris
+    assert build(meso_scene().scene).features.removes_free_debris  # since the recalibration of 2026-12-25
     from taichifab.errors import ConfigError
 
     with pytest.raises(ConfigError, match=r"solver\.free_debris"):

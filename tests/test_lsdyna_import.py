@@ -118,5 +118,9 @@ def test_the_deck_is_part_of_the_run_key_and_absent_keys_keep_the_old_keys(tmp_p
     first = load_config("configs/single_ply_macro.yaml", overrides).physics_hash
     deck.write_text("*KEYWORD\n$ another mesh\n*END\n")
     assert load_config("configs/single_ply_macro.yaml", overrides).physics_hash != first
-    # the embedded default scene's key from before the mesh keys existed (0.2.0.dev1, 2a5c16a)
-    assert load_config(None, []).physics_hash == "b03c5f10b39000bc"
+    # the embedded default scene's key from before the mesh keys existed (0.2.0.dev1, 2a5c16a), with
+    # the defaults of then spelled out (free debris kept, the projectile's step bound: the defaults
+    # until the recalibration of 2026-12-25, docs/failure.md)
+    then = ["solver.free_debris=keep", "contact.step_bound=projectile"]
+    assert load_config(None, then).physics_hash == "b03c5f10b39000bc"
+    assert load_config(None, []).physics_hash != "b03c5f10b39000bc"

@@ -93,11 +93,11 @@ def test_yarn_strength_scale_reaches_the_yarns_only():
     value (the regularised criterion's limit holds from 2 x 3 to 6 x 7: docs/failure.md)."""
     scene = load_config(shipped_config("yu_single_ply.yaml"), ["fidelity=quick"]).scene
     yarn, membrane = simulator.plan(scene).materials
-    assert scene.target.meso.strength_scale == 1.05 and scene.target.meso.failure == "fibre_stress_gauge"
-    assert yarn.strength == pytest.approx(1.05 * scene.target.fabric.yarn_material.strength_GPa * 1e9)
+    assert scene.target.meso.strength_scale == 1.10 and scene.target.meso.failure == "fibre_stress_gauge"
+    assert yarn.strength == pytest.approx(1.10 * scene.target.fabric.yarn_material.strength_GPa * 1e9)
     assert membrane.strength is None and membrane.label == "matched"
     reference = load_config(shipped_config("yu_single_ply.yaml"), ["fidelity=reference"]).scene.target.meso
-    assert (reference.elements_across, reference.elements_per_span, reference.strength_scale) == (6, 7, 1.05)
+    assert (reference.elements_across, reference.elements_per_span, reference.strength_scale) == (6, 7, 1.10)
 
 
 @pytest.mark.parametrize("across, per_span, size_mm, membrane_mm", [(2, 3, 24, 0.5), (2, 3, 52, 0.5), (6, 7, 52, 0.3)])

@@ -128,21 +128,41 @@ def test_after_a_short_step_the_step_grows_back_at_most_the_cap_a_step():
 
 
 def test_step_bound_pairs_without_a_penetration_limit_is_refused_naming_both_keys():
+    """Asked for by name, the pairs' bound needs a limit; as the default it is simply no bound when
+    the limit is null (no bound on the step at all, as with 'projectile')."""
     from taichifab.config import load_config
     from taichifab.errors import ConfigError
+    from taichifab.timestep import contact_step_length
 
     with pytest.raises(ConfigError) as err:
         load_config(None, ["contact.step_bound=pairs", "contact.penetration_limit=null"])
     assert "step_bound" in str(err.value) and "penetration_limit" in str(err.value)
+    unbounded = load_config(None, ["target.model=meso", "contact.penetration_limit=null"]).scene
+    assert unbounded.contact.step_bound == "pairs"
+    assert contact_step_length(unbounded.contact, np.array([17e-6])) == 0.0  # model.step_growth_limit: 0 too
     with pytest.raises(ConfigError) as err:
         load_config(None, ["contact.step_bound=nearest"])
     assert "step_bound" in str(err.value) and "pairs" in str(err.value)
 
 
-def test_the_key_at_its_default_keeps_every_stored_run_valid():
-    """The physics hash leaves the key out at its default (config.loader.OFF_BY_DEFAULT)."""
+def test_the_key_at_its_old_default_keeps_every_stored_run_valid():
+    """The physics hash leaves the key out at the value runs had before it existed ('projectile',
+    config.loader.OFF_BY_DEFAULT), so those runs are found again by asking for it; the default
+    since the recalibration of 2026-12-25, 'pairs', hashes with the key."""
     from taichifab.config import load_config
 
-    default, explicit = load_config(None), load_config(None, ["contact.step_bound=projectile"])
-    assert default.physics_hash == explicit.physics_hash
-    assert load_config(None, ["contact.step_bound=pairs"]).physics_hash != default.physics_hash
+    scene = "configs/yu_single_ply.yaml"
+    default, explicit = load_config(scene), load_config(scene, ["contact.step_bound=pairs"])
+    assert default.scene.contact.step_bound == "pairs" and default.physics_hash == explicit.physics_hash
+    assert load_config(scene, ["contact.step_bound=projectile"]).physics_hash != default.physics_hash
+
+
+def test_a_run_stored_before_the_recalibration_is_found_again_with_the_old_values_spelled_out():
+    """The 85 m/s run of the search at strength 1.05 with the defaults of then (the committed store
+    studies/results/issue15_full/yu_single_ply_standard, docs/failure.md part 4). The key holds the
+    version too (0.2.0.dev1): a new version starts new stores, and this figure with them."""
+    from taichifab.studies.api import RunRequest
+
+    then = ("target.meso.strength_scale=1.05", "contact.step_bound=projectile", "solver.free_debris=keep")
+    assert RunRequest("configs/yu_single_ply.yaml", then, 85.0).key() == "299e0b0e35efa963"
+    assert RunRequest("configs/yu_single_ply.yaml", (), 85.0).key() != "299e0b0e35efa963"

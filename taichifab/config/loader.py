@@ -79,9 +79,12 @@ OFF_BY_DEFAULT = {"target": {"mesh_file": None, "parts": None, "meso.strength_st
                   "solver": {"free_debris": "keep"},
                   "output": {"d3plot": False, "xdmf": False, "image_size": [1600, 1000],
                              "damage": {"pull_out_pitch_fraction": 0.5, "slip_pitch_fraction": 0.25}}}
-"""Keys added after stores were written, by block (a dotted key within it: a nested one), with their
-default (the feature off, or the default thresholds): left out of the physics hash while at it, so
-adding them kept every stored run valid."""
+"""Keys added after stores were written, by block (a dotted key within it: a nested one), with the
+value every run had before the key existed (the feature off, or the thresholds of then): left out
+of the physics hash at that value, so adding them kept every stored run valid. Where the default
+has changed since (contact.step_bound 'pairs' and solver.free_debris 'remove', the recalibration
+of 2026-12-25), a scene at the new default hashes with the key, and an old run is found again by
+setting the old value."""
 
 
 def _file_sha256(path: Path) -> str:

@@ -134,7 +134,7 @@ class MesoFidelity(Strict):
     strength_scale: float = Field(
         default=1.0, gt=0, le=10,
         description="multiplies the yarn strength in the erosion criterion: the yarn-level models' "
-                    "calibration knob (the shipped scenes: 1.05, calibrated on yu_single_ply under "
+                    "calibration knob (the shipped scenes: 1.10, calibrated on yu_single_ply under "
                     "'fibre_stress_gauge', which holds from 2 x 3 to 6 x 7; under the per-element "
                     "criteria a value holds only for the mesh it was calibrated at), -")
     failure: Literal["max_principal", "fibre_stress", "fibre_strain", "fibre_stress_gauge"] = Field(
@@ -332,9 +332,10 @@ class Contact(Strict):
                     "projectile is fast for the mesh; null = the element step alone "
                     "(docs/hard_cases.md, penetration)")
     step_bound: Literal["projectile", "pairs"] = Field(
-        default="projectile",
+        default="pairs",
         description="what the penetration bound on the step (penetration_limit) reads: 'projectile', the "
-                    "projectile's speed (the fastest approach at first touch); 'pairs', besides it, every pair "
+                    "projectile's speed (the fastest approach at first touch; the default until the recalibration of 2026-12-25); "
+                    "'pairs' (the default), besides it, every pair "
                     "of the single-surface contact closing faster than the step allows for penetration_limit "
                     "of its own contact thickness cuts the step, its spring stiffening with it (the other "
                     "pairs' springs keep the free step's stiffness), so that a fabric node thrown against the "
@@ -364,7 +365,9 @@ class Contact(Strict):
 
     @model_validator(mode="after")
     def _pairs_bound_needs_a_limit(self):
-        if self.step_bound == "pairs" and self.penetration_limit is None:
+        # the default 'pairs' with penetration_limit null is no bound at all, as 'projectile' is then;
+        # asked for by name, it would be a request the solver could not keep
+        if self.step_bound == "pairs" and self.penetration_limit is None and "step_bound" in self.model_fields_set:
             raise ValueError("step_bound: pairs holds each pair to contact.penetration_limit of its thickness, "
                              "but penetration_limit is null: set it (e.g. 0.4) or use step_bound: projectile")
         return self
@@ -404,9 +407,9 @@ class Solver(Strict):
         description="stop the run when the energy balance error exceeds this fraction of the initial energy")
     early_stop: bool = Field(default=True, description="stop once the projectile has rebounded or perforated")
     free_debris: Literal["keep", "remove"] = Field(
-        default="keep",
+        default="remove",
         description="pieces of fabric cut free of the clamp (no live element joins them to a clamped node): "
-                    "'keep' them flying; 'remove' a piece at the first output sample at which nothing else "
+                    "'keep' them flying (the default until the recalibration of 2026-12-25, docs/failure.md); 'remove' (the default) a piece at the first output sample at which nothing else "
                     "(fabric, projectile) is within its contact reach, its elements eroding (their strain "
                     "and kinetic energy to the eroded account; docs/failure.md, free debris)")
 
