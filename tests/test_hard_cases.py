@@ -74,13 +74,12 @@ def test_verify_hard_writes_the_json(tmp_path, capsys):
 # few within 10 % of a bound on the third run (MARGINAL) are not strict, since a run on two
 # threads sums its forces in a varying order and can land either side.
 PENETRATION = "load-driven penetration at the projectile's edges or between plies (docs/hard_cases.md)"
-KNOWN_FAILURES = {"yaw_20_fsp": PENETRATION, "plies_20": PENETRATION, "strength_10": PENETRATION,
-                  "friction_0": PENETRATION}
-# 0.50 and 0.55 on the third run; the FSP at 45 and 70 degrees and the edge impact left the list
-# when the penalty stopped taking clamped nodes for movable ones (0.47, 0.42, 0.46: docs/hard_cases.md);
-# friction_0 joined it on the fourth run (0.62; 0.65 and 0.75 alone; 0.42 and 0.56 with the code
-# before the clamp fix: either side of the bound, docs/hard_cases.md)
-MARGINAL = {"yaw_20_fsp", "plies_20", "friction_0"}
+KNOWN_FAILURES = {"plies_20": PENETRATION, "strength_10": PENETRATION}
+# the fifth run (2026-12-25, the pairs' step bound the default): 0.63 and 0.84 (docs/hard_cases.md).
+# The yawed FSP and the frictionless stack left the list with the pairs' bound (0.40, 0.42; they
+# were 0.503 and 0.62 with the projectile's bound alone); the FSP at 45 and 70 degrees and the edge
+# impact left it when the penalty stopped taking clamped nodes for movable ones
+MARGINAL = {"plies_20"}
 
 
 @pytest.mark.slow

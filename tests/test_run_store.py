@@ -106,7 +106,7 @@ def test_the_key_ignores_labels_other_fidelities_and_checks_but_not_physics(tmp_
     key = lambda path, *sets: RunRequest(str(path), sets, 100.0).key()
     assert key(shipped_config("yu_single_ply.yaml")) == key(other)
     assert key(shipped_config("yu_single_ply.yaml"), "fidelity=quick") != key(other, "fidelity=quick")
-    assert key(shipped_config("yu_single_ply.yaml")) != key(other, "target.meso.strength_scale=1.1")
+    assert key(shipped_config("yu_single_ply.yaml")) != key(other, "target.meso.strength_scale=1.2")
 
 
 def test_executor_runs_caches_and_reruns_another_version(tmp_path, fake):

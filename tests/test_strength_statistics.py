@@ -85,7 +85,10 @@ def test_the_seed_fixes_the_draws_and_the_defaults_change_nothing():
     from taichifab.config import load_config
 
     assert build(meso_scene().scene).strength is None  # 'none', the default
-    assert load_config(None).physics_hash == "b03c5f10b39000bc"  # the key left the stored runs' keys alone
+    # the key left the stored runs' keys alone (the default scene's key of then, with the contact's and
+    # the debris' defaults of then: the recalibration of 2026-12-25 changed those)
+    then = ["solver.free_debris=keep", "contact.step_bound=projectile"]
+    assert load_config(None, then).physics_hash == "b03c5f10b39000bc"
     # a macro ply has no yarn stations: the key is reported as unread, nothing is drawn
     macro = load_config(None, [WEIBULL % (12, 1)])
     assert build(macro.scene).strength is None

@@ -134,8 +134,10 @@ def test_a_run_breaks_whole_sections_one_per_gauge_length():
     from taichifab.build import build, finalize
     from taichifab.runloop.runner import Runner
 
+    # free debris kept: a piece removed once clear erodes all its stations in one step, which is not
+    # the stress rule this test reads (tests/test_free_debris.py has the removal)
     loaded = meso_scene("target.meso.failure=fibre_stress_gauge", "projectile.velocity_m_s=400",
-                        "solver.end_time_us=20")
+                        "solver.end_time_us=20", "solver.free_debris=keep")
     built = build(loaded.scene)
     sim = finalize(built, "cpu")
     r = Runner(sim.model, sim.state, built, loaded.scene, sim.arch, sim.surface).run(loaded, progress=False)
