@@ -70,9 +70,12 @@ class Removed:
     last_time_s: float = float("nan")
 
     def summary(self) -> dict:
+        """The record in microseconds and grams, the times None when nothing was removed (a NaN
+        would not be JSON, and a summary holding one is not equal to itself once read back)."""
+        none = self.pieces == 0
         return dict(pieces=self.pieces, elements=self.elements, mass_g=self.mass_kg * 1e3,
-                    kinetic_J=self.kinetic_J, first_time_us=self.first_time_s * 1e6,
-                    last_time_us=self.last_time_s * 1e6)
+                    kinetic_J=self.kinetic_J, first_time_us=None if none else self.first_time_s * 1e6,
+                    last_time_us=None if none else self.last_time_s * 1e6)
 
 
 def clear_pieces(pieces: list[np.ndarray], piece_nodes: list[np.ndarray], position: np.ndarray, live: np.ndarray,

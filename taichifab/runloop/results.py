@@ -65,7 +65,7 @@ class Summary:
     ply's damage.PlyDamage.counts at the end (yarns per mechanism, broken primary / secondary,
     the largest slip and end draw-in, m; None for a ply without yarns; None: no yarns at all).
     free_debris_removed: the free pieces removed (solver.free_debris: remove; runloop/debris.py):
-    pieces, elements, mass_g, kinetic_J at removal, first_time_us and last_time_us (NaN: none); None
+    pieces, elements, mass_g, kinetic_J at removal, first_time_us and last_time_us (None: none); None
     when the scene keeps its debris.
     """
 
