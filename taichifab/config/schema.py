@@ -334,8 +334,8 @@ class Contact(Strict):
     step_bound: Literal["projectile", "pairs"] = Field(
         default="pairs",
         description="what the penetration bound on the step (penetration_limit) reads: 'projectile', the "
-                    "projectile's speed (the fastest approach at first touch; the default until the recalibration of 2026-12-25); "
-                    "'pairs' (the default), besides it, every pair "
+                    "projectile's speed (the fastest approach at first touch; the default until the "
+                    "recalibration of 2026-12-25); 'pairs' (the default), besides it, every pair "
                     "of the single-surface contact closing faster than the step allows for penetration_limit "
                     "of its own contact thickness cuts the step, its spring stiffening with it (the other "
                     "pairs' springs keep the free step's stiffness), so that a fabric node thrown against the "
@@ -367,7 +367,8 @@ class Contact(Strict):
     def _pairs_bound_needs_a_limit(self):
         # the default 'pairs' with penetration_limit null is no bound at all, as 'projectile' is then;
         # asked for by name, it would be a request the solver could not keep
-        if self.step_bound == "pairs" and self.penetration_limit is None and "step_bound" in self.model_fields_set:
+        asked = "step_bound" in self.model_fields_set
+        if self.step_bound == "pairs" and self.penetration_limit is None and asked:
             raise ValueError("step_bound: pairs holds each pair to contact.penetration_limit of its thickness, "
                              "but penetration_limit is null: set it (e.g. 0.4) or use step_bound: projectile")
         return self
@@ -409,7 +410,8 @@ class Solver(Strict):
     free_debris: Literal["keep", "remove"] = Field(
         default="remove",
         description="pieces of fabric cut free of the clamp (no live element joins them to a clamped node): "
-                    "'keep' them flying (the default until the recalibration of 2026-12-25, docs/failure.md); 'remove' (the default) a piece at the first output sample at which nothing else "
+                    "'keep' them flying (the default until the recalibration of 2026-12-25, docs/failure.md); "
+                    "'remove' (the default) a piece at the first output sample at which nothing else "
                     "(fabric, projectile) is within its contact reach, its elements eroding (their strain "
                     "and kinetic energy to the eroded account; docs/failure.md, free debris)")
 

@@ -362,8 +362,9 @@ def disc_masses(arch: str = "cpu", diameter_mm: float = 50.8, macro_overrides=()
                             + (list(macro_overrides) if kind == "macro" else [])).scene
         setup = build(scene)
         features = dataclasses.replace(
-            setup.features, has_erosion=False, removes_free_debris=False, has_contact=False, has_self_contact=False, has_friction=False,
-            has_bending=False, projectile_kind="none", analytic_shape=None, element_kinds=("membrane_quad",))
+            setup.features, has_erosion=False, removes_free_debris=False, has_contact=False, has_self_contact=False,
+            has_friction=False, has_bending=False, projectile_kind="none", analytic_shape=None,
+            element_kinds=("membrane_quad",))
         backend.init(arch, "f64")
         from ..model import build_model
 
